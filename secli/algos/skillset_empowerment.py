@@ -1,0 +1,329 @@
+"""Skillset Empowerment (paper §3.2, appendix B): a bandit over skillsets (φ, π) by actor–critic.
+
+One update (`update`, one jitted function, no host sync):
+
+1. Greedy skillset: φ̄ = f_μ(s0) (squashed into (-phi_bound, phi_bound)), π̄ = f_λ(s0, φ̄).
+2. Candidates.  For every coordinate i of π an antithetic pair π̄ ± σ_p·e_i (others greedy, φ̄),
+   and one pair for φ: (φ̄ ± σ_φ, f_λ(s0, φ̄ ± σ_φ)).  Each candidate rolls out B skills with the
+   SAME unit skills u, environment keys and action noise (common random numbers), so the MI
+   difference of a pair is not swamped by sampling noise.  A perturbed coordinate is applied as a
+   rank-one correction on the shared weights (`secli.nets.mlp_apply_perturbed`): no |π|×|π|
+   matrix of parameter copies.
+3. Posteriors (eq. 16).  `posterior: candidate` (the paper): |π| posteriors
+   q_ψi(z | s0, φ, π_i, s_n), one per coordinate, trained by maximum likelihood on the rollouts of
+   *that coordinate's* candidates; each is conditioned on which candidate produced a sample
+   through the offset (π_i - π̄_i)/σ_p = ±1 (s0 and φ̄ are constant within an update, so they are
+   not inputs).  They persist across updates (warm start) and take `posterior_steps` Adam steps
+   per update, all |π| in one `jax.vmap`.  One more posterior serves the φ pair.
+   `posterior: current` (the eq. 6–7 ablation): ONE posterior q_ψ(z | s_n), trained on rollouts
+   of the greedy skillset only, scores every candidate.
+4. Critic targets (eq. 17): each candidate's variational MI Ĩ (eq. 8) on its B rollouts.
+5. Critics.  `critic: linear` — per coordinate a local-linear critic Q_i(Δ) = a_i + b_i·Δ in the
+   offset Δ = (π_i - π̄_i)/σ_p, tracked by an exponential moving average of the pair's mean and
+   half-difference (its least-squares fit); `critic: mlp` — per coordinate a small MLP Q_ωi(Δ)
+   fitted by `critic_steps` Adam steps on squared error (eq. 17).  The φ critic Q_ρ (eq. 19) has
+   the same form over the φ pair's targets, which are the MI of (φ, f_λ(s0, φ)) (the quantity
+   eq. 19 regresses on, measured directly).
+6. Actors.  f_λ ascends Σ_i Q_i(f_λ(s0, φ̄)[i]) (eq. 18): its gradient is the vector-Jacobian
+   product of f_λ with the critics' slopes dQ_i/dπ_i.  f_μ ascends Q_ρ(f_μ(s0)) (eq. 20).
+
+H(Z) = d·(φ + log 2) enters the φ reward; for the π critics it is a constant.  With unit skills
+shared across candidates the estimate is E[log N(u | s_n)] + d·log 2 (see `secli.posterior`).
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from secli import posterior as post
+from secli.nets import MLPSpec, coordinates, init_mlp, mlp_apply, mlp_apply_perturbed
+from secli.skillset import Normalizer, entropy_z, rollout, sample_noise
+
+
+class Critic(NamedTuple):
+    """Per-coordinate critics: params [K, ...] and their optimiser state (mlp only)."""
+
+    params: jax.Array
+    opt_state: Any
+
+
+class SEState(NamedTuple):
+    """Everything one Skillset Empowerment run carries from update to update (a pytree)."""
+
+    mu: jax.Array  # f_μ parameters [|μ|]
+    mu_opt: Any
+    lam: jax.Array  # f_λ parameters [|λ|]
+    lam_opt: Any
+    psi: jax.Array  # posteriors [|π|, |ψ|] (candidate) or [1, |ψ|] (current)
+    psi_opt: Any
+    psi_phi: jax.Array  # posterior of the φ pair [|ψ|] (candidate) or unused copy (current)
+    psi_phi_opt: Any
+    critic: Critic  # |π| π-critics
+    critic_phi: Critic  # the φ critic (K = 1)
+    norm: Normalizer  # observation normaliser, fixed at init
+    update: jax.Array  # int32 scalar: updates done
+
+
+class SkillsetEmpowerment:
+    """The algorithm for one environment and one method config (static; all state in SEState).
+
+    `hp` is the method config (`secli.config.SkillsetEmpowermentConfig` or any object with the
+    same fields); nothing here reads files or YAML.
+    """
+
+    def __init__(self, env: Any, env_params: Any, hp: Any) -> None:
+        self.env, self.env_params, self.hp = env, env_params, hp
+        self.horizon = int(env_params.horizon)
+        d, obs = hp.skill_dim, env.observation_size
+        self.policy_spec = MLPSpec((obs + d, *hp.policy_hidden, env.action_size), "tanh")
+        self.num_params = self.policy_spec.num_params
+        self.coords = coordinates(self.policy_spec)
+        self.mu_spec = MLPSpec((obs, *hp.actor_hidden, 1), "tanh")
+        self.lam_spec = MLPSpec((obs + 1, *hp.actor_hidden, self.num_params), "tanh")
+        conditioned = hp.posterior == "candidate"
+        self.post_spec = post.posterior_spec(obs + int(conditioned), d, hp.posterior_hidden)
+        self.critic_spec = MLPSpec((1, *hp.critic_hidden, 1), "tanh")
+        self.post_opt = optax.adam(hp.posterior_lr)
+        self.lam_opt = optax.adam(hp.actor_lr)
+        self.mu_opt = optax.adam(hp.phi_actor_lr)
+        self.critic_opt = optax.adam(hp.critic_lr)
+
+    # ----------------------------------------------------------------------------- greedy skillset
+    def start_obs(self) -> jax.Array:
+        """The single start observation s0 [obs_size]."""
+        return self.env.reset(jax.random.PRNGKey(0), self.env_params)[0]
+
+    def phi(self, state: SEState) -> jax.Array:
+        """Greedy φ = f_μ(s0), squashed into (-phi_bound, phi_bound); scalar."""
+        return self._phi(state.mu, state.norm)
+
+    def _phi(self, mu: jax.Array, norm: Normalizer) -> jax.Array:
+        raw = mlp_apply(self.mu_spec, mu, norm(self.start_obs()))[0]
+        bound = self.hp.phi_bound
+        return bound * jnp.tanh(raw / bound)
+
+    def _pi(self, lam: jax.Array, norm: Normalizer, phi: jax.Array) -> jax.Array:
+        x = jnp.concatenate([norm(self.start_obs()), phi[None]])
+        return mlp_apply(self.lam_spec, lam, x)
+
+    def greedy(self, state: SEState) -> tuple[jax.Array, jax.Array]:
+        """The greedy skillset (φ scalar, π [|π|]) of `state`."""
+        phi = self.phi(state)
+        return phi, self._pi(state.lam, state.norm, phi)
+
+    def policy_mean(self, pi: jax.Array, norm: Normalizer, obs: jax.Array, z: jax.Array):
+        """f_π(s, z): action means [..., action_size] for obs [..., obs_size], z [..., d]."""
+        return mlp_apply(self.policy_spec, pi, jnp.concatenate([norm(obs), z], axis=-1))
+
+    # ------------------------------------------------------------------------------------- init
+    def init(self, key: jax.Array) -> SEState:
+        """Initial state: random policy π0, φ = phi_init, fresh posteriors and zero critics."""
+        hp = self.hp
+        k_norm, k_pi, k_mu, k_lam, k_psi, k_q = jax.random.split(key, 6)
+        norm = self._fit_normalizer(k_norm)
+        pi0 = init_mlp(k_pi, self.policy_spec, out_scale=hp.policy_init_scale)
+        # Actors start with a zero output layer; their output biases are the initial skillset.
+        lam = init_mlp(k_lam, self.lam_spec, out_scale=0.0).at[-self.num_params :].set(pi0)
+        phi_raw = hp.phi_bound * np.arctanh(hp.phi_init / hp.phi_bound)
+        mu = init_mlp(k_mu, self.mu_spec, out_scale=0.0).at[-1].set(phi_raw)
+        num_psi = self.num_params if hp.posterior == "candidate" else 1
+        psi0 = post.init_posterior(k_psi, self.post_spec)
+        psi = jnp.broadcast_to(psi0, (num_psi, psi0.shape[0]))
+        return SEState(
+            mu=mu,
+            mu_opt=self.mu_opt.init(mu),
+            lam=lam,
+            lam_opt=self.lam_opt.init(lam),
+            psi=psi,
+            psi_opt=jax.vmap(self.post_opt.init)(psi),
+            psi_phi=psi0,
+            psi_phi_opt=self.post_opt.init(psi0),
+            critic=self._init_critic(k_q, self.num_params),
+            critic_phi=self._init_critic(k_q, 1),
+            norm=norm,
+            update=jnp.zeros((), jnp.int32),
+        )
+
+    def _fit_normalizer(self, key: jax.Array) -> Normalizer:
+        """Mean/std of skill-terminating observations under unit-Gaussian random actions."""
+        noise = sample_noise(key, self.hp.normalizer_samples, 1, self.horizon, self.env.action_size)
+        size = self.env.action_size
+        obs_n, _ = rollout(
+            self.env, self.env_params, lambda o: jnp.zeros(o.shape[:-1] + (size,)), noise, 1.0, 1
+        )
+        obs_n = obs_n[0]
+        return Normalizer(obs_n.mean(0), jnp.maximum(obs_n.std(0), 1e-3))
+
+    def _init_critic(self, key: jax.Array, k: int) -> Critic:
+        if self.hp.critic == "linear":
+            return Critic(jnp.zeros((k, 2), jnp.float32), ())
+        params = jax.vmap(lambda kk: init_mlp(kk, self.critic_spec))(jax.random.split(key, k))
+        return Critic(params, jax.vmap(self.critic_opt.init)(params))
+
+    # ---------------------------------------------------------------------------------- critics
+    def _fit_critic(self, critic: Critic, targets: jax.Array) -> tuple[Critic, jax.Array]:
+        """Fit critics to targets [K, 2] (MI at offsets +1, -1); returns (critic, mse before)."""
+        offsets = jnp.array([1.0, -1.0])
+        if self.hp.critic == "linear":
+            a, b = critic.params[:, 0], critic.params[:, 1]
+            mse = jnp.mean((a[:, None] + b[:, None] * offsets - targets) ** 2)
+            fit = jnp.stack([targets.mean(1), 0.5 * (targets[:, 0] - targets[:, 1])], 1)
+            rate = self.hp.critic_rate
+            return Critic((1 - rate) * critic.params + rate * fit, ()), mse
+
+        def q(w, x):
+            return mlp_apply(self.critic_spec, w, x[:, None])[:, 0]
+
+        def fit_one(w, s, t):
+            def loss(w):
+                return jnp.mean((q(w, offsets) - t) ** 2)
+
+            def body(c, _):
+                w, s = c
+                upd, s = self.critic_opt.update(jax.grad(loss)(w), s, w)
+                return (optax.apply_updates(w, upd), s), None
+
+            before = loss(w)
+            (w, s), _ = jax.lax.scan(body, (w, s), None, length=self.hp.critic_steps)
+            return w, s, before
+
+        w, s, before = jax.vmap(fit_one)(critic.params, critic.opt_state, targets)
+        return Critic(w, s), jnp.mean(before)
+
+    def _critic_slope(self, critic: Critic) -> jax.Array:
+        """dQ_i/dΔ at the greedy value (Δ = 0), [K], nats per perturbation step."""
+        if self.hp.critic == "linear":
+            return critic.params[:, 1]
+
+        def dq(w):
+            return jax.grad(lambda x: mlp_apply(self.critic_spec, w, x[None])[0])(0.0)
+
+        return jax.vmap(dq)(critic.params)
+
+    # ----------------------------------------------------------------------------------- update
+    def update(self, state: SEState, key: jax.Array) -> tuple[SEState, dict[str, jax.Array]]:
+        """One Skillset Empowerment update (jit it).  Returns the new state and scalar metrics."""
+        hp, env = self.hp, self.env
+        p, batch, d = self.num_params, hp.batch, hp.skill_dim
+        norm = state.norm
+        phi = self._phi(state.mu, norm)
+        pi = self._pi(state.lam, norm, phi)
+        noise = sample_noise(key, batch, d, self.horizon, env.action_size)
+        u = noise.u
+
+        # π candidates: (i, +σ_p) for every i, then (i, -σ_p), then the greedy skillset.
+        index = jnp.concatenate([jnp.arange(p), jnp.arange(p), jnp.zeros(1, jnp.int32)])
+        delta = jnp.concatenate(
+            [jnp.full(p, hp.perturb_std), jnp.full(p, -hp.perturb_std), jnp.zeros(1)]
+        )
+        z = jnp.exp(phi) * u
+
+        def pi_actions(obs):
+            x = jnp.concatenate([norm(obs), jnp.broadcast_to(z, obs.shape[:2] + (d,))], -1)
+            return mlp_apply_perturbed(self.policy_spec, pi, self.coords, index, delta, x)
+
+        obs_pi, _ = rollout(env, self.env_params, pi_actions, noise, hp.sigma0, 2 * p + 1)
+
+        # φ candidates: (φ̄ ± σ_φ, f_λ(s0, φ̄ ± σ_φ)).
+        phis = phi + hp.phi_perturb_std * jnp.array([1.0, -1.0])
+        pis = jax.vmap(lambda f: self._pi(state.lam, norm, f))(phis)
+        z_phi = jnp.exp(phis)[:, None, None] * u
+
+        def phi_actions(obs):
+            return jax.vmap(lambda w, o, zz: self.policy_mean(w, norm, o, zz))(pis, obs, z_phi)
+
+        obs_phi, _ = rollout(env, self.env_params, phi_actions, noise, hp.sigma0, 2)
+
+        x_pi = norm(obs_pi)  # [2p+1, B, obs]
+        x_phi = norm(obs_phi)  # [2, B, obs]
+        if hp.posterior == "candidate":
+            pair = jnp.stack([x_pi[:p], x_pi[p : 2 * p]], 1)  # [p, 2, B, obs]
+            psi, psi_opt, targets, post_loss = jax.vmap(self._pair_posterior, (0, 0, 0, None))(
+                state.psi, state.psi_opt, pair, u
+            )
+            psi_phi, psi_phi_opt, targets_phi, _ = self._pair_posterior(
+                state.psi_phi, state.psi_phi_opt, x_phi, u
+            )
+            post_loss = jnp.mean(post_loss)
+            mi_greedy = jnp.mean(targets)
+        else:
+            psi1, psi_opt1 = state.psi[0], jax.tree_util.tree_map(lambda a: a[0], state.psi_opt)
+            post_loss = -post.mi_estimate(self.post_spec, psi1, x_pi[-1], u)
+            psi1, psi_opt1 = post.train_steps(
+                self.post_spec, self.post_opt, psi1, psi_opt1, x_pi[-1], u, hp.posterior_steps
+            )
+            psi = psi1[None]
+            psi_opt = jax.tree_util.tree_map(lambda a: a[None], psi_opt1)
+            psi_phi, psi_phi_opt = state.psi_phi, state.psi_phi_opt
+
+            def score(x):  # [B, obs] -> Ĩ under the one current posterior
+                return post.mi_estimate(self.post_spec, psi1, x, u)
+
+            scores = jax.vmap(score)(x_pi)
+            targets = jnp.stack([scores[:p], scores[p : 2 * p]], 1)
+            targets_phi = jax.vmap(score)(x_phi)[None]
+            mi_greedy = scores[-1]
+
+        critic, critic_loss = self._fit_critic(state.critic, targets)
+        critic_phi, critic_phi_loss = self._fit_critic(
+            state.critic_phi, jnp.reshape(targets_phi, (1, 2))
+        )
+
+        # Actors (eqs. 18, 20): ascend the critics through f_λ and f_μ.
+        slope = self._critic_slope(critic) / hp.perturb_std  # dQ_i/dπ_i, nats per unit
+        _, pull = jax.vjp(lambda lam: self._pi(lam, norm, phi), state.lam)
+        (grad_lam,) = pull(slope)
+        lam_upd, lam_opt = self.lam_opt.update(-grad_lam, state.lam_opt, state.lam)
+        slope_phi = self._critic_slope(critic_phi)[0] / hp.phi_perturb_std
+        grad_mu = jax.grad(lambda mu: self._phi(mu, norm))(state.mu) * slope_phi
+        mu_upd, mu_opt = self.mu_opt.update(-grad_mu, state.mu_opt, state.mu)
+
+        new_state = SEState(
+            mu=optax.apply_updates(state.mu, mu_upd),
+            mu_opt=mu_opt,
+            lam=optax.apply_updates(state.lam, lam_upd),
+            lam_opt=lam_opt,
+            psi=psi,
+            psi_opt=psi_opt,
+            psi_phi=psi_phi,
+            psi_phi_opt=psi_phi_opt,
+            critic=critic,
+            critic_phi=critic_phi,
+            norm=norm,
+            update=state.update + 1,
+        )
+        metrics = {
+            "phi": phi,
+            "h_z": entropy_z(phi, d),
+            "mi_train": mi_greedy,
+            "posterior_loss": post_loss,
+            "critic_loss": critic_loss,
+            "phi_critic_loss": critic_phi_loss,
+            "slope_rms": jnp.sqrt(jnp.mean(slope**2)),
+            "phi_slope": slope_phi,
+        }
+        return new_state, metrics
+
+    def _pair_posterior(self, psi, opt_state, pair_x, u):
+        """Train one candidate posterior on an antithetic pair and score both candidates.
+
+        pair_x: normalised s_n [2, B, obs] of the (+, -) candidates; u: unit skills [B, d].
+        Returns (psi, opt_state, targets [2] in nats, loss before training).
+        """
+        hp = self.hp
+        offsets = jnp.array([1.0, -1.0])
+        x = jnp.concatenate(
+            [pair_x, jnp.broadcast_to(offsets[:, None, None], pair_x.shape[:2] + (1,))], -1
+        )
+        x_flat, u_flat = x.reshape(-1, x.shape[-1]), jnp.tile(u, (2, 1))
+        loss_before = -post.mi_estimate(self.post_spec, psi, x_flat, u_flat)
+        psi, opt_state = post.train_steps(
+            self.post_spec, self.post_opt, psi, opt_state, x_flat, u_flat, hp.posterior_steps
+        )
+        targets = jax.vmap(lambda xx: post.mi_estimate(self.post_spec, psi, xx, u))(x)
+        return psi, opt_state, targets, loss_before

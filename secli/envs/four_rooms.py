@@ -1,0 +1,180 @@
+"""Stochastic Four Rooms: navigation (`four_rooms_nav`) and pick-and-place (`four_rooms_pnp`).
+
+Paper §4.1 and appendix D.1-2.  Choices the paper leaves open (all are `Params` fields):
+
+- Layout: four square rooms on a 2x2 grid with centres (±room_centre, ±room_centre) = (±6, ±6).
+  Room index order: 0 = (-, -), 1 = (+, -), 2 = (-, +), 3 = (+, +) (sign of x, sign of y).
+- Room size: the in-room offset of every body lies in [-room_half, room_half]^2 = [-5, 5]^2, so
+  room interiors span 1 <= |x|, |y| <= 11 and a wall gap of width 2 * (room_centre - room_half) = 2
+  separates neighbouring rooms.  Offsets are clipped to the walls (no wall penalty).
+- Moves: the clipped action (in [-1, 1] per dim) times `step_size` = 1 is added to the offset.
+- Stochasticity: after EVERY step the bodies keep their offsets and are moved to a room drawn
+  uniformly from all four (the current one included); agent and object share the room.
+- Start: room `start_room` = 0, agent offset (0, 0); pick-and-place object offset
+  `object_start` = (1, 0), within reach so a skill can carry it from the first step.
+- Reach (pick-and-place): the object moves by action dims 2-3 only if the Euclidean distance
+  between agent and object offsets, measured BEFORE the move, is <= `reach` = 2 units.
+- Skill length: `horizon` n = 5 primitive steps (paper).
+
+Observation = underlying state = global positions (room centre + offset): (x, y) for navigation,
+(x_agent, y_agent, x_object, y_object) for pick-and-place.  Reward 0, never done.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar, NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from secli.envs.base import Env
+
+
+class FourRoomsNavState(NamedTuple):
+    centre: jax.Array  # float32 [2]: centre (x, y) of the current room
+    agent: jax.Array  # float32 [2]: agent offset from the room centre
+
+
+class FourRoomsPnPState(NamedTuple):
+    centre: jax.Array  # float32 [2]: centre (x, y) of the current room
+    agent: jax.Array  # float32 [2]: agent offset from the room centre
+    obj: jax.Array  # float32 [2]: object offset from the room centre
+
+
+def _room_centre(room: jax.Array, room_centre: float) -> jax.Array:
+    """Centre of room index `room` (int []; 0 = (-,-), 1 = (+,-), 2 = (-,+), 3 = (+,+)): f32 [2]."""
+    signs = jnp.stack([room % 2, room // 2]).astype(jnp.float32) * 2.0 - 1.0
+    return signs * room_centre
+
+
+def _random_centre(key: jax.Array, room_centre: float) -> jax.Array:
+    """Centre of a uniformly random room: float32 [2]."""
+    return _room_centre(jax.random.randint(key, (), 0, 4), room_centre)
+
+
+def _move(offset: jax.Array, delta: jax.Array, step_size: float, room_half: float) -> jax.Array:
+    """Offset [2] moved by clipped action `delta` [2] * step_size, clipped to the walls."""
+    return jnp.clip(offset + delta * step_size, -room_half, room_half)
+
+
+def _clip_action(action: jax.Array) -> jax.Array:
+    return jnp.clip(jnp.asarray(action, jnp.float32), -1.0, 1.0)
+
+
+_COMMON_RULES: dict[str, dict] = {
+    "horizon": {"ge": 1},
+    "room_half": {"gt": 0},
+    "room_centre": {"gt": 0},
+    "step_size": {"gt": 0},
+    "start_room": {"ge": 0, "le": 3},
+}
+
+
+class FourRoomsNav(Env):
+    """A 2-D point agent in four rooms, teleported to a random room after every step."""
+
+    id = "four_rooms_nav"
+    observation_size = 2
+    action_size = 2
+    underlying_size = 2
+    discrete_actions = False
+    stochastic = "the room the agent is moved to after every step (uniform over the 4 rooms)"
+    description = "2-D point navigation in four rooms; skills target in-room (x, y) offsets"
+
+    class Params(NamedTuple):
+        horizon: int = 5
+        room_half: float = 5.0
+        room_centre: float = 6.0
+        step_size: float = 1.0
+        start_room: int = 0
+
+    param_rules: ClassVar[dict[str, dict]] = _COMMON_RULES
+
+    def reset(
+        self, key: jax.Array, params: Params | None = None
+    ) -> tuple[jax.Array, FourRoomsNavState]:
+        """Single start state (key unused): obs float32 [2] and state."""
+        p = self.default_params if params is None else params
+        state = FourRoomsNavState(
+            centre=_room_centre(jnp.int32(p.start_room), p.room_centre),
+            agent=jnp.zeros(2, jnp.float32),
+        )
+        return self.underlying(state), state
+
+    def step(
+        self,
+        key: jax.Array,
+        state: FourRoomsNavState,
+        action: jax.Array,
+        params: Params | None = None,
+    ) -> tuple[jax.Array, FourRoomsNavState, jax.Array, jax.Array, dict]:
+        """Move by action float32 [2] (Δx, Δy), then teleport to a random room."""
+        p = self.default_params if params is None else params
+        a = _clip_action(action)
+        state = FourRoomsNavState(
+            centre=_random_centre(key, p.room_centre),
+            agent=_move(state.agent, a, p.step_size, p.room_half),
+        )
+        return self.underlying(state), state, jnp.float32(0.0), jnp.bool_(False), {}
+
+    def underlying(self, state: FourRoomsNavState) -> jax.Array:
+        """Global agent position (x, y): float32 [2]."""
+        return state.centre + state.agent
+
+
+class FourRoomsPnP(Env):
+    """Four rooms with a 2-D object the agent can push while within reach."""
+
+    id = "four_rooms_pnp"
+    observation_size = 4
+    action_size = 4
+    underlying_size = 4
+    discrete_actions = False
+    stochastic = "the room agent and object share after every step (uniform over the 4 rooms)"
+    description = "four rooms pick-and-place; skills target in-room agent and object offsets"
+
+    class Params(NamedTuple):
+        horizon: int = 5
+        room_half: float = 5.0
+        room_centre: float = 6.0
+        step_size: float = 1.0
+        start_room: int = 0
+        object_start: tuple[float, float] = (1.0, 0.0)
+        reach: float = 2.0
+
+    param_rules: ClassVar[dict[str, dict]] = {**_COMMON_RULES, "reach": {"ge": 0}}
+
+    def reset(
+        self, key: jax.Array, params: Params | None = None
+    ) -> tuple[jax.Array, FourRoomsPnPState]:
+        """Single start state (key unused): obs float32 [4] and state."""
+        p = self.default_params if params is None else params
+        state = FourRoomsPnPState(
+            centre=_room_centre(jnp.int32(p.start_room), p.room_centre),
+            agent=jnp.zeros(2, jnp.float32),
+            obj=jnp.asarray(p.object_start, jnp.float32),
+        )
+        return self.underlying(state), state
+
+    def step(
+        self,
+        key: jax.Array,
+        state: FourRoomsPnPState,
+        action: jax.Array,
+        params: Params | None = None,
+    ) -> tuple[jax.Array, FourRoomsPnPState, jax.Array, jax.Array, dict]:
+        """Action float32 [4]: agent (Δx, Δy), object (Δx, Δy); then a random shared room."""
+        p = self.default_params if params is None else params
+        a = _clip_action(action)
+        near = jnp.sum((state.agent - state.obj) ** 2) <= p.reach**2
+        obj = jnp.where(near, _move(state.obj, a[2:], p.step_size, p.room_half), state.obj)
+        state = FourRoomsPnPState(
+            centre=_random_centre(key, p.room_centre),
+            agent=_move(state.agent, a[:2], p.step_size, p.room_half),
+            obj=obj,
+        )
+        return self.underlying(state), state, jnp.float32(0.0), jnp.bool_(False), {}
+
+    def underlying(self, state: FourRoomsPnPState) -> jax.Array:
+        """Global positions (x_agent, y_agent, x_object, y_object): float32 [4]."""
+        return jnp.concatenate([state.centre + state.agent, state.centre + state.obj])

@@ -1,0 +1,172 @@
+"""RGB QR Code: navigation (`qr_nav`) and pick-and-place (`qr_pnp`) on a random-image grid.
+
+Paper §4.1 and appendix D.3-4.  Choices the paper leaves open (all are `Params` fields):
+
+- Grid: `size` x `size` = 12 x 12 cells, one pixel per cell.  Observation: the RGB image
+  flattened row-major over [row, col, channel] into 3 * size^2 = 432 float32 values in [0, 1].
+  `size` sets array shapes, so it must be a Python int when `reset`/`step` are traced.
+- Bodies are 2x2 squares located by their top-left cell (row, col), each in 0..size-2; the
+  underlying state stores these integer cells as float32.  Agent: black (0, 0, 0).  Object
+  (pick-and-place): yellow (1, 1, 0).  Draw order: background, object, agent on top (the
+  two may overlap).
+- Background: redrawn every step; each cell is independently coloured with probability
+  `qr_density` = 0.5, all coloured cells share ONE colour whose RGB components are each uniform
+  in [0.7, 1]; other cells are white (1, 1, 1).  The start observation has a white background.
+- Start: agent top-left cell `agent_start` = (5, 5) (the 2x2 agent covers the grid centre);
+  object `object_start` = (5, 7), right next to the agent and within reach.
+- Actions: a in [-1, 1] per dim (clipped first) maps to a move of -1 cell if a <= -threshold,
+  +1 if a >= threshold, else 0, with `threshold` = 1/3.  Dim 0 moves horizontally (column,
+  + = right), dim 1 vertically (row, + = down the image); dims 2-3 move the object the same
+  way.  Positions are clipped to 0..size-2.
+- Reach (pick-and-place): the object moves only if the Euclidean distance between agent and
+  object top-left cells, measured BEFORE the move, is <= `reach` = 2 cells.
+- Skill length: `horizon` n = 5 primitive steps (paper).
+
+Reward 0, never done.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar, NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from secli.envs.base import Env
+
+_AGENT_RGB = (0.0, 0.0, 0.0)
+_OBJECT_RGB = (1.0, 1.0, 0.0)
+_COLOUR_LOW = 0.7  # QR colour components are uniform in [_COLOUR_LOW, 1] (paper)
+
+
+class QRNavState(NamedTuple):
+    agent: jax.Array  # int32 [2]: top-left cell (row, col) of the agent
+
+
+class QRPnPState(NamedTuple):
+    agent: jax.Array  # int32 [2]: top-left cell (row, col) of the agent
+    obj: jax.Array  # int32 [2]: top-left cell (row, col) of the object
+
+
+def _background(key: jax.Array | None, size: int, density: float) -> jax.Array:
+    """Random QR-like image float32 [size, size, 3]; all white when `key` is None."""
+    if key is None:
+        return jnp.ones((size, size, 3), jnp.float32)
+    k_mask, k_colour = jax.random.split(key)
+    mask = jax.random.bernoulli(k_mask, density, (size, size))
+    colour = jax.random.uniform(k_colour, (3,), jnp.float32, _COLOUR_LOW, 1.0)
+    return jnp.where(mask[:, :, None], colour, jnp.float32(1.0))
+
+
+def _draw(image: jax.Array, cell: jax.Array, rgb: tuple[float, float, float]) -> jax.Array:
+    """Paint a 2x2 square with top-left `cell` (int32 [2]) onto `image` [size, size, 3]."""
+    patch = jnp.broadcast_to(jnp.asarray(rgb, jnp.float32), (2, 2, 3))
+    return jax.lax.dynamic_update_slice(image, patch, (cell[0], cell[1], jnp.int32(0)))
+
+
+def _moves(action: jax.Array, threshold: float) -> jax.Array:
+    """Clipped action dims (horizontal, vertical) [2] -> cell move (drow, dcol) int32 [2]."""
+    a = jnp.clip(jnp.asarray(action, jnp.float32), -1.0, 1.0)
+    move = (a >= threshold).astype(jnp.int32) - (a <= -threshold).astype(jnp.int32)
+    return move[::-1]
+
+
+class QRNav(Env):
+    """A 2x2 black agent on a 12x12 image whose QR-like background is redrawn every step."""
+
+    id = "qr_nav"
+    observation_size = 3 * 12 * 12
+    action_size = 2
+    underlying_size = 2
+    discrete_actions = True
+    stochastic = "the background QR pattern and its colour, redrawn after every step"
+    description = "grid navigation seen as a 12x12 RGB image with a random QR-code background"
+
+    class Params(NamedTuple):
+        horizon: int = 5
+        size: int = 12
+        qr_density: float = 0.5
+        threshold: float = 1.0 / 3.0
+        agent_start: tuple[int, int] = (5, 5)
+
+    param_rules: ClassVar[dict[str, dict]] = {
+        "horizon": {"ge": 1},
+        "size": {"ge": 2},
+        "qr_density": {"ge": 0, "le": 1},
+        "threshold": {"gt": 0, "le": 1},
+    }
+
+    def __init__(self, params: NamedTuple | None = None) -> None:
+        super().__init__(params)
+        self.observation_size = 3 * self.default_params.size**2
+
+    def reset(self, key: jax.Array, params: Params | None = None) -> tuple[jax.Array, QRNavState]:
+        """Single start state (key unused): white-background obs float32 [432] and state."""
+        p = self.default_params if params is None else params
+        state = QRNavState(agent=jnp.asarray(p.agent_start, jnp.int32))
+        return self._render(None, state, p), state
+
+    def step(
+        self, key: jax.Array, state: QRNavState, action: jax.Array, params: Params | None = None
+    ) -> tuple[jax.Array, QRNavState, jax.Array, jax.Array, dict]:
+        """Move by action float32 [2] (horizontal, vertical); obs float32 [432]."""
+        p = self.default_params if params is None else params
+        state = QRNavState(agent=jnp.clip(state.agent + _moves(action, p.threshold), 0, p.size - 2))
+        return self._render(key, state, p), state, jnp.float32(0.0), jnp.bool_(False), {}
+
+    def underlying(self, state: QRNavState) -> jax.Array:
+        """Agent top-left cell (row, col): float32 [2]."""
+        return state.agent.astype(jnp.float32)
+
+    def _render(self, key: jax.Array | None, state: QRNavState, p: Params) -> jax.Array:
+        image = _background(key, p.size, p.qr_density)
+        return _draw(image, state.agent, _AGENT_RGB).reshape(-1)
+
+
+class QRPnP(QRNav):
+    """QR navigation plus a 2x2 yellow object the agent moves while within reach."""
+
+    id = "qr_pnp"
+    action_size = 4
+    underlying_size = 4
+    description = "grid pick-and-place seen as a 12x12 RGB image with a random QR background"
+
+    class Params(NamedTuple):
+        horizon: int = 5
+        size: int = 12
+        qr_density: float = 0.5
+        threshold: float = 1.0 / 3.0
+        agent_start: tuple[int, int] = (5, 5)
+        object_start: tuple[int, int] = (5, 7)
+        reach: float = 2.0
+
+    param_rules: ClassVar[dict[str, dict]] = {**QRNav.param_rules, "reach": {"ge": 0}}
+
+    def reset(self, key: jax.Array, params: Params | None = None) -> tuple[jax.Array, QRPnPState]:
+        """Single start state (key unused): white-background obs float32 [432] and state."""
+        p = self.default_params if params is None else params
+        state = QRPnPState(
+            agent=jnp.asarray(p.agent_start, jnp.int32), obj=jnp.asarray(p.object_start, jnp.int32)
+        )
+        return self._render(None, state, p), state
+
+    def step(
+        self, key: jax.Array, state: QRPnPState, action: jax.Array, params: Params | None = None
+    ) -> tuple[jax.Array, QRPnPState, jax.Array, jax.Array, dict]:
+        """Action float32 [4]: agent (horizontal, vertical), object (horizontal, vertical)."""
+        p = self.default_params if params is None else params
+        near = jnp.sum((state.agent - state.obj) ** 2) <= p.reach**2
+        obj_move = jnp.where(near, _moves(action[2:], p.threshold), 0)
+        state = QRPnPState(
+            agent=jnp.clip(state.agent + _moves(action[:2], p.threshold), 0, p.size - 2),
+            obj=jnp.clip(state.obj + obj_move, 0, p.size - 2),
+        )
+        return self._render(key, state, p), state, jnp.float32(0.0), jnp.bool_(False), {}
+
+    def underlying(self, state: QRPnPState) -> jax.Array:
+        """Agent and object top-left cells (agent_row, agent_col, obj_row, obj_col): f32 [4]."""
+        return jnp.concatenate([state.agent, state.obj]).astype(jnp.float32)
+
+    def _render(self, key: jax.Array | None, state: QRPnPState, p: Params) -> jax.Array:
+        image = _draw(_background(key, p.size, p.qr_density), state.obj, _OBJECT_RGB)
+        return _draw(image, state.agent, _AGENT_RGB).reshape(-1)

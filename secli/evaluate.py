@@ -1,0 +1,138 @@
+"""The evaluation protocol (DESIGN.md §4): the size of a skillset in nats, honestly measured.
+
+From the single start state, draw N skills from the greedy skillset (φ, π) and roll them out; split
+the (u, s_n) samples into train / validation / test; fit a FRESH diagonal-Gaussian posterior
+q(z | s_n) on the train split with early stopping on the validation split; report Ĩ (eq. 8) on the
+held-out test split.  Repeats use independent samples and posteriors; the mean and its standard
+error are reported.  Held-out scoring keeps Ĩ a lower bound: a posterior scored on its own training
+samples can overfit and overstate the size.
+
+Estimator bias to know: a diagonal Gaussian fitted to u uniform on a box loses ½·log(2πe/12) ≈
+0.176 nats per skill dimension, so a skillset with no information reads about -0.18·d
+(`NO_INFORMATION_PER_DIM`).
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from secli import posterior as post
+from secli.skillset import Normalizer, entropy_z, rollout, sample_noise
+
+NO_INFORMATION_PER_DIM = -0.5 * float(np.log(2 * np.pi * np.e / 12.0))
+
+
+class EvalSettings(NamedTuple):
+    """Protocol settings (the pipeline's `eval` section)."""
+
+    samples: int = 8192
+    repeats: int = 5
+    train_fraction: float = 0.6
+    val_fraction: float = 0.2
+    posterior_hidden: tuple[int, ...] = (64, 64)
+    learning_rate: float = 1e-3
+    batch_size: int = 256
+    max_steps: int = 20000
+    eval_every: int = 250
+    patience: int = 8
+
+
+class Samples(NamedTuple):
+    """Rollouts of one skillset: unit skills u [N, d], skills z [N, d], s_n obs and underlying."""
+
+    u: jax.Array
+    z: jax.Array
+    obs_n: jax.Array
+    state_n: jax.Array
+
+
+def sample_skillset(
+    key: jax.Array,
+    env: Any,
+    env_params: Any,
+    policy_mean: Any,
+    phi: jax.Array,
+    num: int,
+    sigma0: float,
+    skill_dim: int,
+    u: jax.Array | None = None,
+) -> Samples:
+    """Roll out `num` skills of the skillset (φ, f_π) from the start state.
+
+    `policy_mean(obs [1, N, obs], z [N, d]) -> [1, N, action]`; `u` [num, d] fixes the unit skills
+    (for repeated rollouts of the same skills), else they are drawn uniformly.
+    """
+    noise = sample_noise(key, num, skill_dim, int(env_params.horizon), env.action_size)
+    if u is not None:
+        noise = noise._replace(u=u)
+    z = jnp.exp(phi) * noise.u
+    obs_n, state_n = rollout(env, env_params, lambda o: policy_mean(o, z), noise, sigma0, 1)
+    return Samples(noise.u, z, obs_n[0], state_n[0])
+
+
+def held_out_mi(key: jax.Array, obs_n: jax.Array, u: jax.Array, s: EvalSettings) -> jax.Array:
+    """Ĩ in nats on the test split of one sample set, with a fresh early-stopped posterior."""
+    n = obs_n.shape[0]
+    perm = jax.random.permutation(jax.random.fold_in(key, 1), n)
+    obs_n, u = obs_n[perm], u[perm]
+    n_train, n_val = int(n * s.train_fraction), int(n * s.val_fraction)
+    tr, va, te = slice(0, n_train), slice(n_train, n_train + n_val), slice(n_train + n_val, n)
+    mean = obs_n[tr].mean(0)
+    norm = Normalizer(mean, jnp.maximum(obs_n[tr].std(0), 1e-3))
+    x = norm(obs_n)
+    spec = post.posterior_spec(x.shape[1], u.shape[1], s.posterior_hidden)
+    fit = post.fit_early_stopping(
+        key,
+        spec,
+        x[tr],
+        u[tr],
+        x[va],
+        u[va],
+        learning_rate=s.learning_rate,
+        batch_size=s.batch_size,
+        max_steps=s.max_steps,
+        eval_every=s.eval_every,
+        patience=s.patience,
+    )
+    return post.mi_estimate(spec, fit.psi, x[te], u[te])
+
+
+class EvalResult(NamedTuple):
+    """Mean and standard error of the held-out Ĩ over repeats, plus the skillset's φ and H(Z)."""
+
+    mi_nats: float
+    mi_stderr: float
+    per_repeat: list[float]
+    phi: float
+    h_z_nats: float
+
+
+def evaluate(
+    key: jax.Array,
+    env: Any,
+    env_params: Any,
+    policy_mean: Any,
+    phi: jax.Array,
+    sigma0: float,
+    skill_dim: int,
+    settings: EvalSettings,
+) -> EvalResult:
+    """Run the protocol: `settings.repeats` independent sample sets and posteriors."""
+
+    @jax.jit
+    def one(k):
+        k_s, k_f = jax.random.split(k)
+        smp = sample_skillset(
+            k_s, env, env_params, policy_mean, phi, settings.samples, sigma0, skill_dim
+        )
+        return held_out_mi(k_f, smp.obs_n, smp.u, settings)
+
+    values = [float(one(k)) for k in jax.random.split(key, settings.repeats)]
+    stderr = float(np.std(values, ddof=1) / np.sqrt(len(values))) if len(values) > 1 else 0.0
+    return EvalResult(
+        float(np.mean(values)), stderr, values, float(phi), float(entropy_z(phi, skill_dim))
+    )

@@ -1,0 +1,147 @@
+"""Diagonal-Gaussian variational posteriors q(z | s_n, c) and the variational MI estimate.
+
+The posterior predicts the *unit* skill u = z / e^φ ∈ [-1, 1]^d, so its outputs stay O(1) whatever
+φ is; by the change of variables log q(z) = log N(u; m, s²) - d·φ, and the estimate of paper eq. 8,
+
+    Ĩ = E[log q(z | s_n) - log φ(z)] = E[log N(u; m(s_n), s(s_n)²)] + d·log 2   (nats),
+
+has φ cancel exactly.  `c` is an optional conditioning vector (which candidate skillset produced
+the sample, see `secli.algos.skillset_empowerment`).  The network is an MLP over
+[normalised s_n, c] -> [m (d), raw log-std (d)]; the log-std is squashed into [LOG_STD_MIN,
+LOG_STD_MAX] (raw 0 is unit std).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from secli.nets import MLPSpec, init_mlp, mlp_apply
+from secli.skillset import LOG2
+
+LOG_STD_MIN, LOG_STD_MAX = -7.0, 1.0
+_HALF_LOG_2PI = 0.5 * float(np.log(2 * np.pi))
+# raw output 0 <-> log-std 0 (unit std), so a fresh posterior starts wide.
+_RAW_OFFSET = float(np.log(-LOG_STD_MIN / LOG_STD_MAX))
+
+
+def posterior_spec(input_size: int, skill_dim: int, hidden: tuple[int, ...]) -> MLPSpec:
+    """MLP spec of a posterior over `input_size` inputs (normalised s_n plus conditioning)."""
+    return MLPSpec((input_size, *hidden, 2 * skill_dim), "relu")
+
+
+def init_posterior(key: jax.Array, spec: MLPSpec) -> jax.Array:
+    """A fresh posterior [num_params]: small output layer, so it starts near a wide Gaussian."""
+    return init_mlp(key, spec, out_scale=0.1)
+
+
+def log_prob(spec: MLPSpec, psi: jax.Array, x: jax.Array, u: jax.Array) -> jax.Array:
+    """log N(u; m(x), s(x)²) summed over skill dimensions: x [..., in], u [..., d] -> [...]."""
+    out = mlp_apply(spec, psi, x)
+    d = u.shape[-1]
+    mean, raw = out[..., :d], out[..., d:]
+    log_std = LOG_STD_MIN + (LOG_STD_MAX - LOG_STD_MIN) * jax.nn.sigmoid(raw + _RAW_OFFSET)
+    z = (u - mean) * jnp.exp(-log_std)
+    return jnp.sum(-0.5 * z**2 - log_std - _HALF_LOG_2PI, axis=-1)
+
+
+def mi_estimate(spec: MLPSpec, psi: jax.Array, x: jax.Array, u: jax.Array) -> jax.Array:
+    """The variational MI Ĩ in nats (eq. 8) over samples x [N, in], u [N, d]."""
+    return jnp.mean(log_prob(spec, psi, x, u)) + u.shape[-1] * LOG2
+
+
+def train_steps(
+    spec: MLPSpec,
+    optimizer: optax.GradientTransformation,
+    psi: jax.Array,
+    opt_state: optax.OptState,
+    x: jax.Array,
+    u: jax.Array,
+    steps: int,
+) -> tuple[jax.Array, optax.OptState]:
+    """`steps` full-batch maximum-likelihood steps (eq. 16) on samples x [N, in], u [N, d]."""
+
+    def loss(p):
+        return -jnp.mean(log_prob(spec, p, x, u))
+
+    def body(carry, _):
+        p, s = carry
+        updates, s = optimizer.update(jax.grad(loss)(p), s, p)
+        return (optax.apply_updates(p, updates), s), None
+
+    (psi, opt_state), _ = jax.lax.scan(body, (psi, opt_state), None, length=steps)
+    return psi, opt_state
+
+
+class FitResult(NamedTuple):
+    """A posterior fitted with early stopping: its parameters, best validation loss, steps run."""
+
+    psi: jax.Array
+    val_loss: jax.Array
+    steps: jax.Array
+
+
+def fit_early_stopping(
+    key: jax.Array,
+    spec: MLPSpec,
+    x_train: jax.Array,
+    u_train: jax.Array,
+    x_val: jax.Array,
+    u_val: jax.Array,
+    *,
+    learning_rate: float,
+    batch_size: int,
+    max_steps: int,
+    eval_every: int,
+    patience: int,
+) -> FitResult:
+    """Train a fresh posterior by minibatch Adam until the validation loss stops improving.
+
+    Validation loss (mean -log N(u), nats) is checked every `eval_every` steps; training stops
+    after `patience` checks without improvement or at `max_steps`, returning the best parameters.
+    One `lax.while_loop`, no host sync.
+    """
+    k_init, k_loop = jax.random.split(key)
+    psi0 = init_posterior(k_init, spec)
+    optimizer = optax.adam(learning_rate)
+    n = x_train.shape[0]
+    batch_size = min(batch_size, n)
+
+    def val_loss(p):
+        return -jnp.mean(log_prob(spec, p, x_val, u_val))
+
+    def chunk(carry):
+        k, p, s, best_p, best, since, step = carry
+
+        def sgd(c, k_b):
+            p, s = c
+            idx = jax.random.randint(k_b, (batch_size,), 0, n)
+            g = jax.grad(lambda q: -jnp.mean(log_prob(spec, q, x_train[idx], u_train[idx])))(p)
+            updates, s = optimizer.update(g, s, p)
+            return (optax.apply_updates(p, updates), s), None
+
+        k, k_c = jax.random.split(k)
+        (p, s), _ = jax.lax.scan(sgd, (p, s), jax.random.split(k_c, eval_every))
+        v = val_loss(p)
+        better = v < best
+        best_p = jnp.where(better, p, best_p)
+        return (
+            k,
+            p,
+            s,
+            best_p,
+            jnp.where(better, v, best),
+            jnp.where(better, 0, since + 1),
+            step + eval_every,
+        )
+
+    def running(carry):
+        return (carry[5] < patience) & (carry[6] < max_steps)
+
+    init = (k_loop, psi0, optimizer.init(psi0), psi0, val_loss(psi0), 0, 0)
+    _, _, _, best_p, best, _, steps = jax.lax.while_loop(running, chunk, init)
+    return FitResult(best_p, best, steps)

@@ -1,0 +1,104 @@
+"""The `secli` command line: envs, validate, error reporting, startup time."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from secli.cli import app
+from secli.config import config_from_dict, load_pipeline
+from secli.envs import list_envs
+
+EXAMPLE = Path(__file__).parents[1] / "pipelines" / "four_rooms_nav.yaml"
+runner = CliRunner()
+
+
+def _secli() -> list[str]:
+    """The installed console script, or `python -m secli` if it is not on this venv's path."""
+    script = Path(sys.executable).with_name("secli")
+    return [str(script)] if script.exists() else [sys.executable, "-m", "secli"]
+
+
+def test_envs_lists_every_env() -> None:
+    result = runner.invoke(app, ["envs"])
+    assert result.exit_code == 0, result.output
+    assert all(env_id in result.stdout for env_id in list_envs())
+    assert "continuous" in result.stdout and "discrete" in result.stdout
+
+
+def test_validate_ok() -> None:
+    result = runner.invoke(app, ["validate", str(EXAMPLE)])
+    assert result.exit_code == 0, result.output
+    assert result.stdout.splitlines() == [
+        f"OK {EXAMPLE}: name=four_rooms_nav env=four_rooms_nav method=skillset_empowerment"
+    ]
+
+
+def test_validate_print_is_the_resolved_config() -> None:
+    overrides = ["train.updates=10", "env.id=qr_pnp", "method.policy_hidden=[8]"]
+    args = ["validate", str(EXAMPLE), "--print"] + [f"--set={o}" for o in overrides]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert result.stderr.startswith("OK ")
+    printed = config_from_dict(yaml.safe_load(result.stdout), "stdout")
+    assert printed == load_pipeline(EXAMPLE, overrides)
+    assert printed.train.updates == 10 and printed.env.id == "qr_pnp"
+
+
+@pytest.mark.parametrize(
+    ("text", "args"),
+    [
+        (None, []),  # missing file
+        ("name: [\n", []),
+        ("", []),
+        ("- 1\n", []),
+        ("name: t\nenv: {id: nope}\nmethod: {id: skillset_empowerment}\n", []),
+        ("name: t\nenv: {id: qr_nav}\nmethod: {id: skillset_empowerment}\n", ["-s", "x"]),
+        ("name: t\nenv: {id: qr_nav, horizon: -2}\nmethod: {id: skillset_empowerment}\n", []),
+        ("name: t\nenv: {id: qr_nav}\nmethod: {id: skillset_empowerment}\n", ["--set", "a.b=1"]),
+    ],
+)
+def test_validate_errors_are_one_line_with_exit_code_2(
+    tmp_path: Path, text: str | None, args: list[str]
+) -> None:
+    path = tmp_path / "pipe.yaml"
+    if text is not None:
+        path.write_text(text)
+    result = runner.invoke(app, ["validate", str(path), *args, "--print"])
+    assert result.exit_code == 2
+    assert result.stdout == ""
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"secli: error: {path}: ")
+    assert "Traceback" not in result.output
+
+
+@pytest.mark.parametrize("command", ["envs", "validate"])
+def test_every_command_help_has_an_example(command: str) -> None:
+    result = runner.invoke(app, [command, "--help"])
+    assert result.exit_code == 0
+    assert "Example: secli " + command in result.stdout
+
+
+def test_python_m_secli_help() -> None:
+    result = subprocess.run(
+        [sys.executable, "-m", "secli", "--help"], capture_output=True, text=True, timeout=30
+    )
+    assert result.returncode == 0, result.stderr
+    assert "validate" in result.stdout and "envs" in result.stdout
+
+
+def test_help_is_fast_and_imports_no_jax() -> None:
+    start = time.perf_counter()
+    result = subprocess.run([*_secli(), "--help"], capture_output=True, text=True, timeout=30)
+    elapsed = time.perf_counter() - start
+    print(f"`{' '.join(_secli())} --help` took {elapsed:.2f} s")
+    assert result.returncode == 0, result.stderr
+    assert elapsed < 2.0  # the target is < 1 s; the margin absorbs slow CI machines
+    check = "import sys, secli.cli, secli.config; assert 'jax' not in sys.modules"
+    subprocess.run([sys.executable, "-c", check], check=True, timeout=30)

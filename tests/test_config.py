@@ -1,0 +1,203 @@
+"""Pipeline config: defaults, round trip, --set overrides and one-line user errors."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+from secli.config import (
+    METHODS,
+    STAGES,
+    EvalConfig,
+    PipelineConfig,
+    SkillsetEmpowermentConfig,
+    TrainConfig,
+    config_from_dict,
+    config_to_dict,
+    dump_yaml,
+    load_pipeline,
+)
+from secli.envs import list_envs, param_defaults
+from secli.errors import UserError
+
+EXAMPLE = Path(__file__).parents[1] / "pipelines" / "four_rooms_nav.yaml"
+MINIMAL = "name: t\nenv: {id: four_rooms_nav}\nmethod: {id: skillset_empowerment}\n"
+
+
+@pytest.fixture
+def write(tmp_path: Path):
+    """Write YAML text to a pipeline file in tmp_path; returns its path."""
+
+    def _write(text: str, name: str = "p.yaml") -> Path:
+        path = tmp_path / name
+        path.write_text(text)
+        return path
+
+    return _write
+
+
+def test_example_pipeline_loads() -> None:
+    cfg = load_pipeline(EXAMPLE)
+    assert cfg.name == "four_rooms_nav"
+    assert cfg.env.id == "four_rooms_nav"
+    assert cfg.method.id == "skillset_empowerment"
+    assert cfg.env.make().horizon == cfg.env.params["horizon"]
+
+
+def test_minimal_pipeline_gets_every_default(write) -> None:
+    cfg = load_pipeline(write(MINIMAL))
+    assert cfg.seed == 0
+    assert cfg.env.params == param_defaults("four_rooms_nav")
+    assert cfg.method == SkillsetEmpowermentConfig()
+    assert cfg.train == TrainConfig() and cfg.eval == EvalConfig()
+    assert cfg.stages == ("train", "eval")
+    assert set(cfg.stages) <= set(STAGES)
+    assert isinstance(cfg.method, METHODS["skillset_empowerment"])
+    # The resolved dump names every key, env params included.
+    data = config_to_dict(cfg)
+    assert set(data) == {f for f in PipelineConfig.__dataclass_fields__}
+    assert set(data["env"]) == {"id", *param_defaults("four_rooms_nav")}
+
+
+def test_empty_sections_read_as_defaults(write) -> None:
+    cfg = load_pipeline(write(MINIMAL + "train:\neval:\n"))
+    assert cfg.train == TrainConfig() and cfg.eval == EvalConfig()
+
+
+@pytest.mark.parametrize("env_id", list_envs())
+def test_round_trip(write, env_id: str) -> None:
+    cfg = load_pipeline(write(MINIMAL), [f"env.id={env_id}", "stages=[train, visualize]"])
+    assert config_from_dict(config_to_dict(cfg)) == cfg
+    assert config_from_dict(yaml.safe_load(dump_yaml(cfg)), "dump") == cfg
+    assert hash(config_from_dict(config_to_dict(cfg))) == hash(cfg)  # usable as a jit static arg
+
+
+def test_values_are_converted(write) -> None:
+    cfg = load_pipeline(
+        write(MINIMAL),
+        ["env.room_half=4", "method.policy_hidden=[64, 64, 64]", "method.sigma0=1e-3"],
+    )
+    assert cfg.env.params["room_half"] == 4.0 and isinstance(cfg.env.params["room_half"], float)
+    assert cfg.method.policy_hidden == (64, 64, 64)
+    assert cfg.method.sigma0 == 0.001
+    cfg = load_pipeline(write(MINIMAL), ["env.id=four_rooms_pnp", "env.object_start=[2, 1]"])
+    assert cfg.env.params["object_start"] == (2.0, 1.0)
+
+
+def test_set_overrides_nested_keys_and_creates_missing_ones(write) -> None:
+    cfg = load_pipeline(
+        write(MINIMAL), ["train.updates=10", "eval.repeats=2", "seed=7", "env.horizon=3"]
+    )
+    assert (cfg.train.updates, cfg.eval.repeats, cfg.seed) == (10, 2, 7)
+    assert cfg.env.params["horizon"] == 3
+    assert cfg.train.keep == TrainConfig().keep  # siblings of a created key keep defaults
+
+
+def test_set_switches_env_id(write) -> None:
+    cfg = load_pipeline(EXAMPLE, ["env.horizon=3", "env.id=mountain_car"])
+    assert cfg.env.id == "mountain_car"
+    # The file's four-rooms params are dropped; the --set ones are validated for mountain_car.
+    assert cfg.env.params == param_defaults("mountain_car") | {"horizon": 3}
+    cfg = load_pipeline(EXAMPLE, ["env.id=four_rooms_pnp"])
+    assert cfg.env.params == param_defaults("four_rooms_pnp")
+    with pytest.raises(UserError, match=r"env\.reach: unknown key"):
+        load_pipeline(EXAMPLE, ["env.id=qr_nav", "env.reach=1"])
+
+
+def test_set_switches_method_id(write) -> None:
+    cfg = load_pipeline(EXAMPLE, ["method.id=skillset_empowerment", "method.skill_dim=4"])
+    assert cfg.method.skill_dim == 4
+
+
+def test_config_from_dict_leaves_its_input_alone() -> None:
+    data = config_to_dict(load_pipeline(EXAMPLE))
+    before = yaml.safe_dump(data)
+    config_from_dict(data, "run", ["train.updates=1", "env.id=qr_nav"])
+    assert yaml.safe_dump(data) == before
+
+
+# (pipeline text, --set overrides, key path, expected message part)
+ERRORS = [
+    ("", [], "", "file is empty"),
+    ("# just a comment\n", [], "", "file is empty"),
+    ("name: t\nenv: [1,\n", [], "", "line 3: malformed YAML"),
+    ("- a\n- b\n", [], "", "expected a mapping at the top level, got list"),
+    ("nmae: t\n", [], "nmae", "unknown key (did you mean 'name'?)"),
+    (MINIMAL + "train: {updats: 3}\n", [], "train.updats", "did you mean 'updates'?"),
+    (MINIMAL + "train: {updates: ten}\n", [], "train.updates", "expected int, got str 'ten'"),
+    (MINIMAL + "train: {updates: true}\n", [], "train.updates", "expected int, got bool"),
+    (MINIMAL + "train: {updates: 1.5}\n", [], "train.updates", "expected int, got float 1.5"),
+    (MINIMAL + "train: {updates: -3}\n", [], "train.updates", "expected an integer >= 0, got -3"),
+    (MINIMAL + "train: 5\n", [], "train", "expected a mapping, got int 5"),
+    (MINIMAL, ["env.horizon=-1"], "env.horizon", "expected an integer >= 1, got -1"),
+    (MINIMAL, ["env.horizn=4"], "env.horizn", "did you mean 'horizon'?"),
+    (MINIMAL, ["env.room_half=big"], "env.room_half", "expected float, got str 'big'"),
+    (MINIMAL, ["env.id=four_rooms_pnp", "env.object_start=[1]"], "env.object_start", "2 values"),
+    (MINIMAL, ["method.sigma0=0"], "method.sigma0", "expected a number > 0, got 0.0"),
+    (MINIMAL, ["method.sigma0=.nan"], "method.sigma0", "expected a finite number"),
+    (MINIMAL, ["method.policy_hidden=[32, 0]"], "method.policy_hidden[1]", ">= 1, got 0"),
+    (MINIMAL, ["method.policy_hidden=32"], "method.policy_hidden", "expected a list of int"),
+    (MINIMAL, ["method.posterior=cand"], "method.posterior", "candidate, current"),
+    (MINIMAL, ["env.id=four_room_nav"], "env.id", "did you mean 'four_rooms_nav'?"),
+    (MINIMAL, ["method.id=diayn"], "method.id", "unknown method 'diayn'; valid:"),
+    (MINIMAL, ["stages=[train, trian]"], "stages[1]", "visualize, hier_policy, got 'trian'"),
+    (MINIMAL, ["name=my run"], "name", "expected a string matching"),
+    (MINIMAL, ["name=a=b"], "name", "got 'a=b'"),  # VALUE is everything after the first '='
+    (MINIMAL, ["name=.."], "name", "expected a string matching"),
+    ("env: {id: qr_nav}\nmethod: {id: skillset_empowerment}\n", [], "name", "missing required"),
+    ("name: t\nmethod: {id: skillset_empowerment}\n", [], "env", "missing required key"),
+    ("name: t\nenv: {horizon: 3}\nmethod: {}\n", [], "env.id", "missing required key; one of"),
+    ("name: t\nenv: {id: qr_nav}\n", [], "method", "missing required key"),
+    (MINIMAL, ["train.updates"], "--set 'train.updates'", "expected KEY=VALUE"),
+    (MINIMAL, ["=3"], "--set '=3'", "expected KEY=VALUE"),
+    (MINIMAL, ["train..updates=3"], "--set", "expected KEY=VALUE"),
+    (MINIMAL, ["name.x=1"], "--set", "name is not a mapping"),
+    (MINIMAL, ["train.updates=[1"], "--set", "VALUE is not valid YAML"),
+]
+ERRORS_IDS = [f"{i}-{case[2] or case[3]}" for i, case in enumerate(ERRORS)]
+
+
+@pytest.mark.parametrize(("text", "overrides", "key", "expected"), ERRORS, ids=ERRORS_IDS)
+def test_user_errors_are_one_line_naming_file_and_key(
+    write, text: str, overrides: list[str], key: str, expected: str
+) -> None:
+    path = write(text, "bad_pipeline.yaml")
+    with pytest.raises(UserError) as info:
+        load_pipeline(path, overrides)
+    message = str(info.value)
+    assert "\n" not in message
+    assert message.startswith(f"{path}: {key}")
+    assert expected in message
+
+
+def test_error_message_format(write) -> None:
+    path = write(MINIMAL + "train:\n  updates: -3\n")
+    with pytest.raises(UserError) as info:
+        load_pipeline(path)
+    assert str(info.value) == f"{path}: train.updates: expected an integer >= 0, got -3"
+
+
+def test_errors_from_set_say_so(write) -> None:
+    with pytest.raises(UserError, match=r"train\.updates: .* \(from --set\)$"):
+        load_pipeline(write(MINIMAL), ["train.updates=-1"])
+
+
+def test_unknown_env_lists_all_ids(write) -> None:
+    with pytest.raises(UserError) as info:
+        load_pipeline(write(MINIMAL), ["env.id=cartpole"])
+    assert all(env_id in str(info.value) for env_id in list_envs())
+
+
+def test_missing_file(tmp_path: Path) -> None:
+    path = tmp_path / "nope.yaml"
+    with pytest.raises(UserError, match="nope.yaml: no such file"):
+        load_pipeline(path)
+    with pytest.raises(UserError, match="cannot read"):
+        load_pipeline(tmp_path)
+
+
+def test_config_from_dict_names_its_source() -> None:
+    with pytest.raises(UserError, match=r"^runs/x/config\.yaml: seed: expected int"):
+        config_from_dict({"name": "x", "seed": "a"}, "runs/x/config.yaml")
