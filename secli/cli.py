@@ -8,8 +8,11 @@ one `secli: error: ...` line on stderr with exit code 2.
 
 from __future__ import annotations
 
+import contextlib
 import functools
-from collections.abc import Callable
+import math
+import shlex
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -36,10 +39,33 @@ SetOpt = Annotated[
         show_default=False,
     ),
 ]
+RunDirOpt = Annotated[
+    Path | None,
+    typer.Option(help=r"Run directory \[default: checkpoints/<name>/].", show_default=False),
+]
+ResumeOpt = Annotated[
+    bool,
+    typer.Option(
+        "--resume",
+        help="Continue the run in the run directory from its latest checkpoint (same seed, env"
+        " and method; train, eval, visualize, hier_policy and stages may change).",
+    ),
+]
+ForceOpt = Annotated[
+    bool,
+    typer.Option(
+        "--force",
+        help="Start over: delete the run directory's config.yaml, metrics.jsonl, eval.jsonl"
+        " and checkpoints/ first.",
+    ),
+]
 
 
-def command(fn: Callable[..., Any]) -> Callable[..., Any]:
-    """Register `fn` as a command; a `UserError` from it becomes one line on stderr, exit 2."""
+def command(fn: Callable[..., Any] | None = None, *, name: str | None = None) -> Any:
+    """Register `fn` as a command (named `name`, default the function's name); a `UserError` from
+    it becomes one line on stderr, exit 2.  Use as `@command` or `@command(name="eval")`."""
+    if fn is None:
+        return functools.partial(command, name=name)
 
     @functools.wraps(fn)
     def run(*args: Any, **kwargs: Any) -> Any:
@@ -49,7 +75,7 @@ def command(fn: Callable[..., Any]) -> Callable[..., Any]:
             typer.echo(f"secli: error: {e}", err=True)
             raise typer.Exit(2) from None
 
-    return app.command()(run)
+    return app.command(name=name)(run)
 
 
 @command
@@ -101,6 +127,190 @@ def validate(
     if print_config:
         typer.echo(dump_yaml(cfg), nl=False)
     typer.echo(ok, err=print_config)
+
+
+@command
+def train(
+    pipeline: PipelineArg,
+    overrides: SetOpt = None,
+    run_dir: RunDirOpt = None,
+    resume: ResumeOpt = False,
+    force: ForceOpt = False,
+) -> None:
+    """Train a pipeline's skillset into a run directory.
+
+    The run directory gets config.yaml, metrics.jsonl and checkpoints/.
+    Checkpoints: update 0, every train.checkpoint_every updates and the last
+    (the latest train.keep are kept, and update 0).  Ctrl-C saves one and
+    exits 130; --resume then continues exactly where the run stopped.  A NaN
+    or inf metric stops training (exit 2) without saving the bad state.
+
+    Example: secli train pipelines/four_rooms_nav.yaml --set train.updates=100
+    """
+    from secli import stages
+    from secli.config import load_pipeline
+
+    cfg = load_pipeline(pipeline, overrides or [])
+    run_dir = run_dir or stages.default_run_dir(cfg)
+    with _on_interrupt("train", pipeline, overrides, run_dir):
+        _print_train(stages.train(cfg, run_dir, resume=resume, force=force))
+
+
+@command(name="eval")
+def eval_(
+    checkpoint: Annotated[
+        Path,
+        typer.Argument(
+            help="Run directory (its latest checkpoint) or a checkpoint folder RUN/checkpoints/N.",
+            show_default=False,
+        ),
+    ],
+    step: Annotated[
+        int | None, typer.Option(help="Evaluate the checkpoint of this update.", show_default=False)
+    ] = None,
+    samples: Annotated[
+        int | None,
+        typer.Option(
+            min=16,
+            help=r"Skills per repeat \[default: the run's eval.samples].",
+            show_default=False,
+        ),
+    ] = None,
+    repeats: Annotated[
+        int | None,
+        typer.Option(
+            min=1,
+            help=r"Independent repeats \[default: the run's eval.repeats].",
+            show_default=False,
+        ),
+    ] = None,
+    seed: Annotated[int, typer.Option(min=0, help="Evaluation random seed.")] = 0,
+    json_output: Annotated[
+        bool, typer.Option("--json", help="Print one JSON object instead of the summary.")
+    ] = False,
+    export: Annotated[
+        Path | None,
+        typer.Option(
+            "--export-samples",
+            metavar="FILE.npz",
+            help="Also write rollouts of the skillset to this .npz (keys below).",
+            show_default=False,
+        ),
+    ] = None,
+    rep_skills: Annotated[int, typer.Option(min=1, help="Skills M in rep_z / rep_state_n.")] = 64,
+    rep_rollouts: Annotated[
+        int, typer.Option(min=1, help="Rollouts K of each of them in rep_state_n.")
+    ] = 32,
+) -> None:
+    """Measure a checkpoint's skillset size in nats (held-out; DESIGN.md §4).
+
+    Reports Ĩ(Z; S_n) as mean ± stderr over repeats, e^Ĩ, φ, H(Z), the
+    training-time bound and the estimator's no-information reading, and
+    appends the result to RUN/eval.jsonl.
+
+    --export-samples writes an .npz with keys:
+    z [N, d], obs_n [N, obs], state_n [N, underlying]: N = --samples i.i.d.
+    skills; rep_z [M, d], rep_state_n [M, K, underlying]: M = --rep-skills
+    skills rolled out K = --rep-rollouts times each; phi, mi_nats: scalars.
+
+    Example: secli eval checkpoints/four_rooms_nav --step 500 --json
+    """
+    import json
+
+    from secli import stages
+
+    record = stages.evaluate_run(
+        checkpoint,
+        step=step,
+        samples=samples,
+        repeats=repeats,
+        seed=seed,
+        export=export,
+        rep_skills=rep_skills,
+        rep_rollouts=rep_rollouts,
+    )
+    if json_output:
+        typer.echo(json.dumps(record))
+    else:
+        _print_eval(record)
+
+
+@command
+def run(
+    pipeline: PipelineArg,
+    overrides: SetOpt = None,
+    run_dir: RunDirOpt = None,
+    resume: ResumeOpt = False,
+    force: ForceOpt = False,
+) -> None:
+    """Run the stages the pipeline lists (`stages:`), in order, in one run directory.
+
+    Example: secli run pipelines/four_rooms_nav_smoke.yaml --force
+    """
+    from secli import stages
+    from secli.config import load_pipeline
+
+    cfg = load_pipeline(pipeline, overrides or [])
+    run_dir = run_dir or stages.default_run_dir(cfg)
+
+    def report(stage: str, result: Any) -> None:
+        (_print_train if stage == "train" else _print_eval)(result)
+
+    with _on_interrupt("run", pipeline, overrides, run_dir):
+        stages.run_pipeline(cfg, run_dir, resume=resume, force=force, report=report)
+
+
+@contextlib.contextmanager
+def _on_interrupt(
+    name: str, pipeline: Path, overrides: list[str] | None, run_dir: Path
+) -> Iterator[None]:
+    """Turn Ctrl-C into one line on stderr (with the command that resumes) and exit code 130."""
+    from secli.stages import Interrupted
+
+    again = ["secli", name, str(pipeline), *(f"--set={o}" for o in overrides or [])]
+    again = shlex.join([*again, "--run-dir", str(run_dir), "--resume"])
+    try:
+        yield
+    except Interrupted as e:
+        saved = "checkpoint saved" if e.saved else "state non-finite, NOT saved"
+        typer.echo(f"interrupted at update {e.update}; {saved}; resume with: {again}", err=True)
+        raise typer.Exit(130) from None
+    except KeyboardInterrupt:
+        typer.echo("interrupted before training started; nothing saved", err=True)
+        raise typer.Exit(130) from None
+
+
+def _print_train(result: Any) -> None:
+    if result.trained:
+        typer.echo(
+            f"trained to update {result.update}/{result.updates} ({result.wall_s:.1f} s of"
+            f" training in all); evaluate with: secli eval {shlex.quote(str(result.run_dir))}"
+        )
+
+
+def _print_eval(r: dict[str, Any]) -> None:
+    d = r["skill_dim"]
+    bound = (
+        f"{r['train_bound_nats']:.3f} nats (mi_train logged at update {r['train_bound_update']})"
+        if r["train_bound_nats"] is not None
+        else "none logged at or before this update"
+    )
+    lines = [
+        f"{r['name']} at update {r['update']} ({r['checkpoint']})",
+        f"  skillset size   {r['mi_nats']:.3f} ± {r['mi_stderr']:.3f} nats  (held-out; mean ±"
+        f" stderr over {r['repeats']} repeats × {r['samples']} samples)",
+        f"                  ≈ {r['skills_approx']:.1f} distinguishable skills (e^MI)",
+        f"  phi             {r['phi']:.4f}  (skills z in [-{math.exp(r['phi']):.3g},"
+        f" {math.exp(r['phi']):.3g}]^{d})",
+        f"  H(Z)            {r['h_z_nats']:.3f} nats",
+        f"  training bound  {bound}",
+        f"  no information  {r['no_information_nats']:.3f} nats: what this estimator reads for a"
+        f" skillset whose s_n tells nothing about z (a Gaussian posterior fitted to uniform"
+        f" skills loses {-r['no_information_nats'] / d:.3f} nats per dimension, d = {d})",
+    ]
+    if r["export"]:
+        lines.append(f"  samples         written to {r['export']}")
+    typer.echo("\n".join(lines))
 
 
 def main() -> None:

@@ -104,13 +104,50 @@ class MethodConfig:
 class SkillsetEmpowermentConfig(MethodConfig):
     """Skillset Empowerment: learn a large skillset that maximizes empowerment."""
 
-    skill_dim: int = param(2, "Dimension of a skill vector z.", ge=1)
-    policy_hidden: tuple[int, ...] = param((32, 32), "Hidden layer widths of the policy MLP.", ge=1)
+    skill_dim: int = param(2, "Dimension d of a skill vector z.", ge=1)
+    policy_hidden: tuple[int, ...] = param((32,), "Hidden widths of the policy MLP f_pi.", ge=1)
+    policy_init_scale: float = param(
+        1.0, "Scale of the initial policy's output-layer weights.", gt=0
+    )
     sigma0: float = param(0.1, "Std of the policy's Gaussian action noise.", gt=0)
     posterior: str = param(
         "candidate",
-        "Skillset the posterior is trained on: the candidate (updated) one or the current one.",
+        "Posterior trained per candidate skillset (the paper) or once on the current one (eq. 7).",
         choices=("candidate", "current"),
+    )
+    posterior_hidden: tuple[int, ...] = param(
+        (64, 64), "Hidden widths of each posterior MLP q_psi.", ge=1
+    )
+    posterior_lr: float = param(1e-3, "Adam learning rate of the posteriors.", gt=0)
+    posterior_steps: int = param(2, "Base-posterior Adam steps per update (greedy rollouts).", ge=1)
+    candidate_steps: int = param(
+        2, "Gradient steps fitting each candidate's posterior from the base posterior.", ge=0
+    )
+    candidate_lr: float = param(1e-3, "Step size of the candidate posteriors' SGD.", gt=0)
+    warm_start_samples: int = param(
+        4096, "Rollouts of the initial skillset used to warm-start every posterior.", ge=16
+    )
+    batch: int = param(64, "Skills rolled out per candidate skillset per update (B).", ge=2)
+    perturb_std: float = param(0.05, "Perturbation sigma_p of one policy parameter.", gt=0)
+    phi_perturb_std: float = param(0.1, "Perturbation sigma_phi of phi.", gt=0)
+    phi_init: float = param(0.0, "Initial phi (log half-side of the skill cube).")
+    phi_bound: float = param(2.0, "phi is squashed into (-phi_bound, phi_bound).", gt=0)
+    actor_hidden: tuple[int, ...] = param(
+        (32,), "Hidden widths of the actors f_mu, f_lambda.", ge=1
+    )
+    actor_lr: float = param(1e-4, "Adam learning rate of the pi actor f_lambda.", ge=0)
+    phi_actor_lr: float = param(1e-4, "Adam learning rate of the phi actor f_mu.", ge=0)
+    critic: str = param(
+        "linear",
+        "Critic form: local-linear per coordinate, or the paper's small MLP.",
+        choices=("linear", "mlp"),
+    )
+    critic_rate: float = param(0.2, "Moving-average rate of the linear critic.", gt=0, le=1)
+    critic_hidden: tuple[int, ...] = param((16,), "Hidden widths of each MLP critic.", ge=1)
+    critic_lr: float = param(1e-2, "Adam learning rate of the MLP critics.", gt=0)
+    critic_steps: int = param(5, "MLP critic Adam steps per update.", ge=1)
+    normalizer_samples: int = param(
+        1024, "Random-action rollouts used to fit the observation normaliser.", ge=16
     )
 
 

@@ -59,10 +59,8 @@ class SEState(NamedTuple):
     mu_opt: Any
     lam: jax.Array  # f_λ parameters [|λ|]
     lam_opt: Any
-    psi: jax.Array  # posteriors [|π|, |ψ|] (candidate) or [1, |ψ|] (current)
+    psi: jax.Array  # base posterior [|ψ|], trained on the greedy skillset
     psi_opt: Any
-    psi_phi: jax.Array  # posterior of the φ pair [|ψ|] (candidate) or unused copy (current)
-    psi_phi_opt: Any
     critic: Critic  # |π| π-critics
     critic_phi: Critic  # the φ critic (K = 1)
     norm: Normalizer  # observation normaliser, fixed at init
@@ -85,10 +83,11 @@ class SkillsetEmpowerment:
         self.coords = coordinates(self.policy_spec)
         self.mu_spec = MLPSpec((obs, *hp.actor_hidden, 1), "tanh")
         self.lam_spec = MLPSpec((obs + 1, *hp.actor_hidden, self.num_params), "tanh")
-        conditioned = hp.posterior == "candidate"
-        self.post_spec = post.posterior_spec(obs + int(conditioned), d, hp.posterior_hidden)
+        # Posterior inputs: normalised s_n and the candidate offset (0 for the greedy skillset).
+        self.post_spec = post.posterior_spec(obs + 1, d, hp.posterior_hidden)
         self.critic_spec = MLPSpec((1, *hp.critic_hidden, 1), "tanh")
         self.post_opt = optax.adam(hp.posterior_lr)
+        self.cand_opt = optax.sgd(hp.candidate_lr)
         self.lam_opt = optax.adam(hp.actor_lr)
         self.mu_opt = optax.adam(hp.phi_actor_lr)
         self.critic_opt = optax.adam(hp.critic_lr)
@@ -131,23 +130,57 @@ class SkillsetEmpowerment:
         lam = init_mlp(k_lam, self.lam_spec, out_scale=0.0).at[-self.num_params :].set(pi0)
         phi_raw = hp.phi_bound * np.arctanh(hp.phi_init / hp.phi_bound)
         mu = init_mlp(k_mu, self.mu_spec, out_scale=0.0).at[-1].set(phi_raw)
-        num_psi = self.num_params if hp.posterior == "candidate" else 1
-        psi0 = post.init_posterior(k_psi, self.post_spec)
-        psi = jnp.broadcast_to(psi0, (num_psi, psi0.shape[0]))
+        psi = self._warm_start(k_psi, norm, lam, mu)
         return SEState(
             mu=mu,
             mu_opt=self.mu_opt.init(mu),
             lam=lam,
             lam_opt=self.lam_opt.init(lam),
             psi=psi,
-            psi_opt=jax.vmap(self.post_opt.init)(psi),
-            psi_phi=psi0,
-            psi_phi_opt=self.post_opt.init(psi0),
+            psi_opt=self.post_opt.init(psi),
             critic=self._init_critic(k_q, self.num_params),
             critic_phi=self._init_critic(k_q, 1),
             norm=norm,
             update=jnp.zeros((), jnp.int32),
         )
+
+    def _warm_start(self, key: jax.Array, norm: Normalizer, lam: jax.Array, mu: jax.Array):
+        """One posterior fitted (early stopping) to the initial greedy skillset [|ψ|].
+
+        The base posterior starts from it, so the first critic targets compare candidates under
+        a posterior that already fits their common neighbourhood.
+        """
+        hp = self.hp
+        k_s, k_f = jax.random.split(key)
+        phi = self._phi(mu, norm)
+        pi = self._pi(lam, norm, phi)
+        num = hp.warm_start_samples
+        noise = sample_noise(k_s, num, hp.skill_dim, self.horizon, self.env.action_size)
+        z = jnp.exp(phi) * noise.u
+        obs_n, _ = rollout(
+            self.env,
+            self.env_params,
+            lambda o: self.policy_mean(pi, norm, o, z[None]),
+            noise,
+            hp.sigma0,
+            1,
+        )
+        x = self._with_offset(norm(obs_n[0]), 0.0)
+        n_train = (4 * num) // 5
+        fit = post.fit_early_stopping(
+            k_f,
+            self.post_spec,
+            x[:n_train],
+            noise.u[:n_train],
+            x[n_train:],
+            noise.u[n_train:],
+            learning_rate=hp.posterior_lr,
+            batch_size=256,
+            max_steps=5000,
+            eval_every=100,
+            patience=5,
+        )
+        return fit.psi
 
     def _fit_normalizer(self, key: jax.Array) -> Normalizer:
         """Mean/std of skill-terminating observations under unit-Gaussian random actions."""
@@ -239,35 +272,32 @@ class SkillsetEmpowerment:
 
         obs_phi, _ = rollout(env, self.env_params, phi_actions, noise, hp.sigma0, 2)
 
-        x_pi = norm(obs_pi)  # [2p+1, B, obs]
+        # Base posterior: score the greedy rollouts before training on them (a held-out
+        # training-time bound), then `posterior_steps` maximum-likelihood steps.
+        x_pi = self._with_offset(norm(obs_pi), 0.0)  # [2p+1, B, obs+1]
         x_phi = norm(obs_phi)  # [2, B, obs]
+        mi_greedy = post.mi_estimate(self.post_spec, state.psi, x_pi[-1], u)
+        psi, psi_opt = post.train_steps(
+            self.post_spec,
+            self.post_opt,
+            state.psi,
+            state.psi_opt,
+            x_pi[-1],
+            u,
+            hp.posterior_steps,
+        )
         if hp.posterior == "candidate":
-            pair = jnp.stack([x_pi[:p], x_pi[p : 2 * p]], 1)  # [p, 2, B, obs]
-            psi, psi_opt, targets, post_loss = jax.vmap(self._pair_posterior, (0, 0, 0, None))(
-                state.psi, state.psi_opt, pair, u
-            )
-            psi_phi, psi_phi_opt, targets_phi, _ = self._pair_posterior(
-                state.psi_phi, state.psi_phi_opt, x_phi, u
-            )
-            post_loss = jnp.mean(post_loss)
-            mi_greedy = jnp.mean(targets)
+            pair = jnp.stack([x_pi[:p, ..., :-1], x_pi[p : 2 * p, ..., :-1]], 1)  # [p,2,B,obs]
+            targets = jax.vmap(self._candidate_scores, (None, 0, None))(psi, pair, u)
+            targets_phi = self._candidate_scores(psi, x_phi, u)
         else:
-            psi1, psi_opt1 = state.psi[0], jax.tree_util.tree_map(lambda a: a[0], state.psi_opt)
-            post_loss = -post.mi_estimate(self.post_spec, psi1, x_pi[-1], u)
-            psi1, psi_opt1 = post.train_steps(
-                self.post_spec, self.post_opt, psi1, psi_opt1, x_pi[-1], u, hp.posterior_steps
-            )
-            psi = psi1[None]
-            psi_opt = jax.tree_util.tree_map(lambda a: a[None], psi_opt1)
-            psi_phi, psi_phi_opt = state.psi_phi, state.psi_phi_opt
 
-            def score(x):  # [B, obs] -> Ĩ under the one current posterior
-                return post.mi_estimate(self.post_spec, psi1, x, u)
+            def score(x):  # [B, obs+1] -> Ĩ under the one current posterior
+                return post.mi_estimate(self.post_spec, psi, x, u)
 
-            scores = jax.vmap(score)(x_pi)
-            targets = jnp.stack([scores[:p], scores[p : 2 * p]], 1)
-            targets_phi = jax.vmap(score)(x_phi)[None]
-            mi_greedy = scores[-1]
+            scores = jax.vmap(score)(x_pi[: 2 * p])
+            targets = jnp.stack([scores[:p], scores[p:]], 1)
+            targets_phi = jax.vmap(score)(self._with_offset(x_phi, 0.0))
 
         critic, critic_loss = self._fit_critic(state.critic, targets)
         critic_phi, critic_phi_loss = self._fit_critic(
@@ -290,8 +320,6 @@ class SkillsetEmpowerment:
             lam_opt=lam_opt,
             psi=psi,
             psi_opt=psi_opt,
-            psi_phi=psi_phi,
-            psi_phi_opt=psi_phi_opt,
             critic=critic,
             critic_phi=critic_phi,
             norm=norm,
@@ -301,7 +329,6 @@ class SkillsetEmpowerment:
             "phi": phi,
             "h_z": entropy_z(phi, d),
             "mi_train": mi_greedy,
-            "posterior_loss": post_loss,
             "critic_loss": critic_loss,
             "phi_critic_loss": critic_phi_loss,
             "slope_rms": jnp.sqrt(jnp.mean(slope**2)),
@@ -309,21 +336,31 @@ class SkillsetEmpowerment:
         }
         return new_state, metrics
 
-    def _pair_posterior(self, psi, opt_state, pair_x, u):
-        """Train one candidate posterior on an antithetic pair and score both candidates.
+    @staticmethod
+    def _with_offset(x: jax.Array, offset: float) -> jax.Array:
+        """Append the candidate-offset input column (constant `offset`) to x [..., obs]."""
+        return jnp.concatenate([x, jnp.full(x.shape[:-1] + (1,), offset, x.dtype)], -1)
 
-        pair_x: normalised s_n [2, B, obs] of the (+, -) candidates; u: unit skills [B, d].
-        Returns (psi, opt_state, targets [2] in nats, loss before training).
+    def _candidate_scores(self, psi: jax.Array, pair_x: jax.Array, u: jax.Array) -> jax.Array:
+        """Fit a posterior to each candidate of an antithetic pair and score it (eqs. 16–17).
+
+        Each candidate's posterior starts from the base posterior `psi` and takes
+        `candidate_steps` plain gradient steps of maximum likelihood on that candidate's own
+        rollouts, which it then scores.  pair_x: normalised s_n [2, B, obs] of the (+, -)
+        candidates; u: unit skills [B, d].  Returns the two candidates' Ĩ [2], nats.
         """
-        hp = self.hp
-        offsets = jnp.array([1.0, -1.0])
-        x = jnp.concatenate(
-            [pair_x, jnp.broadcast_to(offsets[:, None, None], pair_x.shape[:2] + (1,))], -1
-        )
-        x_flat, u_flat = x.reshape(-1, x.shape[-1]), jnp.tile(u, (2, 1))
-        loss_before = -post.mi_estimate(self.post_spec, psi, x_flat, u_flat)
-        psi, opt_state = post.train_steps(
-            self.post_spec, self.post_opt, psi, opt_state, x_flat, u_flat, hp.posterior_steps
-        )
-        targets = jax.vmap(lambda xx: post.mi_estimate(self.post_spec, psi, xx, u))(x)
-        return psi, opt_state, targets, loss_before
+
+        def fit_and_score(x):
+            x = self._with_offset(x, 0.0)
+            psi_c, _ = post.train_steps(
+                self.post_spec,
+                self.cand_opt,
+                psi,
+                self.cand_opt.init(psi),
+                x,
+                u,
+                self.hp.candidate_steps,
+            )
+            return post.mi_estimate(self.post_spec, psi_c, x, u)
+
+        return jax.vmap(fit_and_score)(pair_x)

@@ -1,0 +1,104 @@
+"""Run checkpoints: an orbax `CheckpointManager` over `RUN_DIR/checkpoints/<update>/`.
+
+Each checkpoint holds two items: `state`, the algorithm's state pytree (`StandardSave`), and
+`meta`, JSON with at least `update` (updates done), `key` (the run's base PRNG key data, a list)
+and `wall_s` (training wall seconds so far).  Kept: the latest `keep` checkpoints, plus update 0
+(the untrained skillset) always.
+
+    with Checkpoints(run_dir / "checkpoints", keep=3) as ckpt:
+        ckpt.save(10, state, {"update": 10, "key": [0, 0], "wall_s": 1.5})
+        state, meta = ckpt.restore(jax.eval_shape(algo.init, key))  # latest
+
+Orbax writes asynchronously: leave the `with` block (or call `close()`) before the process exits,
+or the last checkpoint may be lost.  Reading never writes into the directory.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import orbax.checkpoint as ocp
+
+from secli.errors import UserError
+
+_ITEMS = ("state", "meta")
+
+
+class Checkpoints:
+    """Save, keep and restore the checkpoints of one run (one directory of step folders)."""
+
+    def __init__(self, directory: str | Path, keep: int | None = None) -> None:
+        """`keep=None` opens an existing directory to read; an int creates it to write."""
+        self.directory = Path(directory).resolve()  # orbax needs an absolute path
+        policies = ocp.checkpoint_managers
+        preserve = (
+            None
+            if keep is None
+            else policies.AnyPreservationPolicy([policies.LatestN(keep), policies.CustomSteps([0])])
+        )
+        options = ocp.CheckpointManagerOptions(
+            create=keep is not None, preservation_policy=preserve
+        )
+        self._manager = ocp.CheckpointManager(self.directory, item_names=_ITEMS, options=options)
+
+    def steps(self) -> list[int]:
+        """The saved updates, ascending."""
+        return sorted(self._manager.all_steps())
+
+    def latest(self) -> int | None:
+        """The latest saved update, or None if there is none."""
+        return self._manager.latest_step()
+
+    def save(self, update: int, state: Any, meta: dict[str, Any]) -> None:
+        """Start saving `state` and `meta` as update `update` (a no-op if it is already saved)."""
+        if update in self.steps():
+            return
+        args = ocp.args.Composite(state=ocp.args.StandardSave(state), meta=ocp.args.JsonSave(meta))
+        if not self._manager.save(update, args=args, force=True):
+            raise RuntimeError(f"orbax declined to save update {update} in {self.directory}")
+
+    def restore(self, abstract_state: Any, update: int | None = None) -> tuple[Any, dict[str, Any]]:
+        """Restore (state, meta) of `update` (default: the latest) shaped like `abstract_state`.
+
+        `abstract_state` is a pytree of arrays or `jax.ShapeDtypeStruct`s, e.g.
+        `jax.eval_shape(algo.init, key)`.  Raises `UserError` if there is no such checkpoint or it
+        cannot be read.
+        """
+        steps = self.steps()
+        if not steps:
+            raise UserError(f"{self.directory}: no checkpoint; train the run first")
+        update = steps[-1] if update is None else update
+        if update not in steps:
+            available = ", ".join(map(str, steps))
+            raise UserError(
+                f"{self.directory}: no checkpoint at update {update}; available: {available}"
+            )
+        args = ocp.args.Composite(
+            state=ocp.args.StandardRestore(abstract_state), meta=ocp.args.JsonRestore()
+        )
+        try:
+            restored = self._manager.restore(update, args=args)
+        except Exception as e:  # orbax/tensorstore raise many types for a damaged checkpoint
+            problem = (str(e).strip().splitlines() or [""])[0].rstrip(":")[:200]
+            if "structure" in problem:
+                problem += " (saved by another version of the algorithm?)"
+            raise UserError(
+                f"{self.directory / str(update)}: cannot restore checkpoint"
+                f" ({type(e).__name__}: {problem})"
+            ) from e
+        return restored.state, dict(restored.meta)
+
+    def wait(self) -> None:
+        """Block until every started save is on disk."""
+        self._manager.wait_until_finished()
+
+    def close(self) -> None:
+        """Wait for pending saves and release the manager."""
+        self._manager.close()
+
+    def __enter__(self) -> Checkpoints:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

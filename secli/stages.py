@@ -1,0 +1,459 @@
+"""Pipeline stages as functions of (config, run directory): `train`, `evaluate_run`, `run_pipeline`.
+
+The stages own all I/O; the JAX core (envs, algos, evaluate) does none.  A run directory holds:
+
+    config.yaml     the resolved config (`secli.config.dump_yaml`); `secli eval` needs nothing else
+    metrics.jsonl   one JSON line per logged training update (see `train`)
+    checkpoints/    orbax checkpoints, one folder per saved update (see `secli.checkpoint`)
+    eval.jsonl      one JSON line per evaluation (see `evaluate_run`)
+
+Randomness: update k (0-based) uses `fold_in(PRNGKey(seed), k)` and the initial state is
+`init(PRNGKey(seed))`, so a run is reproducible from its seed and a resumed run repeats exactly
+what the uninterrupted run would have done.
+"""
+
+from __future__ import annotations
+
+import datetime
+import functools
+import json
+import math
+import shutil
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from rich.console import Console
+
+from secli.checkpoint import Checkpoints
+from secli.config import PipelineConfig, config_to_dict, dump_yaml, load_pipeline
+from secli.errors import UserError
+from secli.evaluate import NO_INFORMATION_PER_DIM, EvalSettings, evaluate, sample_skillset
+from secli.progress import TrainProgress
+
+CONFIG, METRICS, EVALS, CHECKPOINTS = "config.yaml", "metrics.jsonl", "eval.jsonl", "checkpoints"
+IMPLEMENTED_STAGES = ("train", "eval")
+RESUMABLE_SECTIONS = ("train", "eval", "visualize", "hier_policy", "stages")
+"""Config sections that do not change the training trajectory: they may change on --resume."""
+
+
+class Interrupted(Exception):
+    """Training was stopped by Ctrl-C at `update`; `saved` tells whether a checkpoint was saved."""
+
+    def __init__(self, update: int, run_dir: Path, saved: bool) -> None:
+        super().__init__(f"interrupted at update {update}")
+        self.update, self.run_dir, self.saved = update, run_dir, saved
+
+
+class TrainResult(NamedTuple):
+    """Where a `train` call left its run."""
+
+    run_dir: Path
+    update: int  # updates done
+    updates: int  # train.updates
+    trained: int  # updates done by this call (0: the run was already finished)
+    wall_s: float  # training wall seconds of the whole run (see `train`)
+
+
+class _Core(NamedTuple):
+    """The algorithm for one (env, method) config and its jitted functions."""
+
+    env: Any
+    env_params: Any
+    algo: Any
+    init: Callable[[jax.Array], Any]
+    step: Callable[[Any, jax.Array, int], tuple[Any, dict[str, jax.Array]]]
+    finite: Callable[[Any], jax.Array]
+
+
+@functools.lru_cache(maxsize=4)
+def _core(env_cfg: Any, method_cfg: Any) -> _Core:
+    """Build (once per process and config: compiled code is reused by later stages) the core."""
+    from secli.algos.skillset_empowerment import SkillsetEmpowerment
+
+    env = env_cfg.make()
+    algo = SkillsetEmpowerment(env, env.default_params, method_cfg)
+
+    def step(state: Any, base_key: jax.Array, update: jax.Array) -> tuple[Any, dict]:
+        return algo.update(state, jax.random.fold_in(base_key, update))
+
+    def finite(tree: Any) -> jax.Array:
+        leaves = jax.tree.leaves(tree)
+        checks = [jnp.all(jnp.isfinite(x)) for x in leaves if jnp.issubdtype(x.dtype, jnp.inexact)]
+        return jnp.all(jnp.stack(checks)) if checks else jnp.array(True)
+
+    return _Core(env, env.default_params, algo, jax.jit(algo.init), jax.jit(step), jax.jit(finite))
+
+
+def default_run_dir(cfg: PipelineConfig) -> Path:
+    """`checkpoints/<name>`, relative to the working directory."""
+    return Path("checkpoints") / cfg.name
+
+
+def read_run_config(run_dir: Path) -> PipelineConfig:
+    """The config a run was trained with (its config.yaml), validated against today's schema."""
+    if not (run_dir / CONFIG).is_file():
+        raise UserError(f"{run_dir}: not a run directory (no {CONFIG})")
+    return load_pipeline(run_dir / CONFIG)
+
+
+# ------------------------------------------------------------------------------------------ train
+def train(
+    cfg: PipelineConfig,
+    run_dir: str | Path,
+    *,
+    resume: bool = False,
+    force: bool = False,
+    console: Console | None = None,
+) -> TrainResult:
+    """Train `cfg.method` for `cfg.train.updates` updates in `run_dir`.
+
+    A fresh run refuses a directory that already holds one unless `force` (which deletes only
+    secli's files there: config.yaml, metrics.jsonl, eval.jsonl, checkpoints/).  `resume`
+    continues from the latest checkpoint (from update 0 if none was saved); the pipeline may
+    differ from the run's config.yaml only in `RESUMABLE_SECTIONS`, and config.yaml is rewritten
+    with the new values.  Checkpoints: update 0, every `train.checkpoint_every`, the last, and on
+    Ctrl-C (then `Interrupted` is raised).  A non-finite metric or state stops training with a
+    `UserError`; the bad state is not saved.
+
+    metrics.jsonl gets a line every `train.log_every` updates and at the last: `update` (updates
+    done), `wall_s`, every metric of that update as a float, and `updates_per_s` (since the
+    previous line).  `wall_s` is wall-clock time in the update loop summed over the run's
+    sessions: it includes compiling the first update of each session, logging and checkpoint
+    saves, but not start-up (imports, init, restore); a session's time after its last
+    checkpoint is lost with the session.  Only logging points and checkpoints wait for the device.
+    """
+    console = console or Console()
+    run_dir = Path(run_dir)
+    if resume and force:
+        raise UserError("--resume and --force exclude each other: continue the run or replace it")
+    _claim_run_dir(cfg, run_dir, resume, force)
+    core = _core(cfg.env, cfg.method)
+    total = cfg.train.updates
+    with Checkpoints(run_dir / CHECKPOINTS, keep=cfg.train.keep) as ckpt:
+        if ckpt.latest() is None:
+            base_key = jax.random.PRNGKey(cfg.seed)
+            # Committed to a device, as a restored state is, so both use one compiled update.
+            state = jax.device_put(core.init(base_key), jax.devices()[0])
+            start, wall = 0, 0.0
+            ckpt.save(0, state, _meta(0, base_key, 0.0))
+        else:
+            abstract = jax.eval_shape(core.init, jax.random.PRNGKey(cfg.seed))
+            state, meta = ckpt.restore(abstract)
+            start, wall = int(meta["update"]), float(meta["wall_s"])
+            base_key = jnp.asarray(meta["key"], jnp.uint32)
+        _truncate_metrics(run_dir / METRICS, start)
+        if start >= total:
+            console.print(f"{run_dir}: already trained to update {start} (train.updates = {total})")
+            return TrainResult(run_dir, start, total, 0, wall)
+        devices = ", ".join(str(d) for d in jax.devices())
+        console.print(f"devices: {devices}   |π| = {core.algo.num_params} parameters")
+        console.print(f"training {cfg.name}: updates {start} -> {total}   run dir: {run_dir}")
+        wall = _loop(cfg, core, ckpt, state, base_key, start, wall, run_dir, console)
+    return TrainResult(run_dir, total, total, total - start, wall)
+
+
+def _loop(
+    cfg: PipelineConfig,
+    core: _Core,
+    ckpt: Checkpoints,
+    state: Any,
+    base_key: jax.Array,
+    start: int,
+    wall0: float,
+    run_dir: Path,
+    console: Console,
+) -> float:
+    """The update loop from `start` to `train.updates`; returns the run's wall seconds."""
+    total, log_every, every = cfg.train.updates, cfg.train.log_every, cfg.train.checkpoint_every
+    t0 = time.perf_counter()
+    last_done, last_t = start, t0
+    carry = (state, start, {})  # replaced in ONE assignment, so Ctrl-C never splits it
+    try:
+        with TrainProgress(console, total, start) as progress, (run_dir / METRICS).open("a") as out:
+            while carry[1] < total:
+                carry = _advance(core.step, base_key, carry)
+                state, done, metrics = carry
+                if done % log_every == 0 or done == total:
+                    values = {k: float(v) for k, v in jax.device_get(metrics).items()}
+                    now = time.perf_counter()  # after the host sync: the update has finished
+                    bad = [f"{k}={v}" for k, v in values.items() if not math.isfinite(v)]
+                    if bad:
+                        raise _diverged(done, ", ".join(bad), ckpt)
+                    rate = (done - last_done) / max(now - last_t, 1e-9)
+                    record = {"update": done, "wall_s": wall0 + now - t0, **values}
+                    record["updates_per_s"] = rate
+                    out.write(json.dumps(record) + "\n")
+                    out.flush()
+                    progress.log(record)
+                    last_done, last_t = done, now
+                if done % every == 0 or done == total:
+                    if not bool(core.finite(state)):
+                        raise _diverged(done, "state", ckpt)
+                    ckpt.save(done, state, _meta(done, base_key, wall0 + time.perf_counter() - t0))
+    except KeyboardInterrupt:
+        state, done, _ = carry
+        ckpt.wait()
+        saved = bool(core.finite(state))
+        if saved:
+            ckpt.save(done, state, _meta(done, base_key, wall0 + time.perf_counter() - t0))
+            ckpt.wait()
+        raise Interrupted(done, run_dir, saved) from None
+    return wall0 + time.perf_counter() - t0
+
+
+def _advance(step: Callable, base_key: jax.Array, carry: tuple) -> tuple[Any, int, dict]:
+    """One update: (state, done, metrics) -> (new state, done + 1, its metrics); no host sync."""
+    state, done, _ = carry
+    state, metrics = step(state, base_key, done)
+    return state, done + 1, metrics
+
+
+def _diverged(update: int, what: str, ckpt: Checkpoints) -> UserError:
+    return UserError(
+        f"training diverged at update {update}: non-finite {what}; the bad state was not saved;"
+        f" last good checkpoint: update {ckpt.latest()} in {ckpt.directory}"
+    )
+
+
+def _meta(update: int, base_key: jax.Array, wall_s: float) -> dict[str, Any]:
+    return {
+        "update": update,
+        "key": np.asarray(jax.random.key_data(base_key)).tolist(),
+        "wall_s": wall_s,
+    }
+
+
+def _claim_run_dir(cfg: PipelineConfig, run_dir: Path, resume: bool, force: bool) -> None:
+    """Check (resume) or clear (force) the run directory, then write the resolved config.yaml."""
+    owned = [run_dir / name for name in (CONFIG, METRICS, CHECKPOINTS, EVALS)]
+    if resume:
+        saved = read_run_config(run_dir)
+        changed = _trajectory_changes(saved, cfg)
+        if changed:
+            raise UserError(
+                f"{run_dir}: cannot resume: the pipeline differs from the run's {CONFIG} in"
+                f" {', '.join(changed)}; only {', '.join(RESUMABLE_SECTIONS)} may change on resume"
+                " (use --force to start over)"
+            )
+    elif any(path.exists() for path in owned[:3]):
+        if not force:
+            raise UserError(
+                f"{run_dir} already holds a run; pass --resume to continue it"
+                " or --force to delete it and start over"
+            )
+        for path in owned:
+            if path.is_dir():
+                shutil.rmtree(path)
+            elif path.exists():
+                path.unlink()
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / CONFIG).write_text(dump_yaml(cfg), encoding="utf-8")
+
+
+def _trajectory_changes(old: PipelineConfig, new: PipelineConfig) -> list[str]:
+    """Dotted keys outside `RESUMABLE_SECTIONS` whose values differ between two configs."""
+    a, b = dict(_flatten(config_to_dict(old))), dict(_flatten(config_to_dict(new)))
+    keys = sorted(k for k in a.keys() | b.keys() if k.split(".")[0] not in RESUMABLE_SECTIONS)
+    return [k for k in keys if a.get(k) != b.get(k)]
+
+
+def _flatten(data: dict[str, Any], prefix: str = "") -> Iterator[tuple[str, Any]]:
+    for key, value in data.items():
+        if isinstance(value, dict):
+            yield from _flatten(value, f"{prefix}{key}.")
+        else:
+            yield f"{prefix}{key}", value
+
+
+def _read_jsonl(path: Path) -> list[dict[str, Any]]:
+    """The well-formed lines of a JSONL file that carry an integer `update` (none if missing)."""
+    if not path.exists():
+        return []
+    records = []
+    for line in path.read_text(encoding="utf-8").splitlines():
+        try:
+            record = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        if isinstance(record, dict) and isinstance(record.get("update"), int):
+            records.append(record)
+    return records
+
+
+def _truncate_metrics(path: Path, upto: int) -> None:
+    """Keep only the well-formed lines of updates <= `upto` (a kill leaves lines past a save)."""
+    if not path.exists():
+        return
+    kept = [json.dumps(r) + "\n" for r in _read_jsonl(path) if r["update"] <= upto]
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text("".join(kept), encoding="utf-8")
+    tmp.replace(path)
+
+
+# ------------------------------------------------------------------------------------------- eval
+def evaluate_run(
+    target: str | Path,
+    *,
+    step: int | None = None,
+    samples: int | None = None,
+    repeats: int | None = None,
+    seed: int = 0,
+    export: str | Path | None = None,
+    rep_skills: int = 64,
+    rep_rollouts: int = 32,
+) -> dict[str, Any]:
+    """Evaluate a checkpoint by the §4 protocol; returns the result record (see `secli eval`).
+
+    `target` is a run directory (its latest checkpoint, or `step`) or a checkpoint folder
+    `RUN/checkpoints/<update>`.  `samples`/`repeats` default to the run's `eval` section.  The
+    record is appended to `RUN/eval.jsonl` (the only write into the run directory); `export`
+    writes an .npz of rollouts (keys: see `secli eval --help`).
+    """
+    run_dir, step = _locate(Path(target), step)
+    cfg = read_run_config(run_dir)
+    samples = cfg.eval.samples if samples is None else samples
+    repeats = cfg.eval.repeats if repeats is None else repeats
+    ckpt_dir = run_dir / CHECKPOINTS
+    if not ckpt_dir.is_dir():
+        raise UserError(f"{run_dir}: no checkpoint ({ckpt_dir} is missing); train the run first")
+    core = _core(cfg.env, cfg.method)
+    abstract = jax.eval_shape(core.init, jax.random.PRNGKey(cfg.seed))
+    with Checkpoints(ckpt_dir) as ckpt:
+        step = ckpt.latest() if step is None else step
+        state, _ = ckpt.restore(abstract, step)
+    algo, hp = core.algo, cfg.method
+    phi, pi = algo.greedy(state)
+
+    def policy_mean(obs: jax.Array, z: jax.Array) -> jax.Array:
+        return algo.policy_mean(pi, state.norm, obs, z[None])
+
+    k_eval, k_export = jax.random.split(jax.random.PRNGKey(seed))
+    settings = EvalSettings(samples=samples, repeats=repeats)
+    result = evaluate(
+        k_eval, core.env, core.env_params, policy_mean, phi, hp.sigma0, hp.skill_dim, settings
+    )
+    bound = [r for r in _read_jsonl(run_dir / METRICS) if r["update"] <= step and "mi_train" in r]
+    record = {
+        "name": cfg.name,
+        "env": cfg.env.id,
+        "method": cfg.method.id,
+        "update": step,
+        "mi_nats": result.mi_nats,
+        "mi_stderr": result.mi_stderr,
+        "per_repeat": result.per_repeat,
+        "skills_approx": math.exp(result.mi_nats),
+        "phi": result.phi,
+        "skill_dim": hp.skill_dim,
+        "h_z_nats": result.h_z_nats,
+        "train_bound_nats": bound[-1]["mi_train"] if bound else None,
+        "train_bound_update": bound[-1]["update"] if bound else None,
+        "no_information_nats": NO_INFORMATION_PER_DIM * hp.skill_dim,
+        "samples": samples,
+        "repeats": repeats,
+        "seed": seed,
+        "checkpoint": str(ckpt_dir / str(step)),
+        "export": None,
+        "time": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+    }
+    if export is not None:
+        draw = functools.partial(
+            sample_skillset,
+            env=core.env,
+            env_params=core.env_params,
+            policy_mean=policy_mean,
+            phi=phi,
+            sigma0=hp.sigma0,
+            skill_dim=hp.skill_dim,
+        )
+        record["export"] = str(
+            _export(Path(export), draw, k_export, samples, rep_skills, rep_rollouts, record)
+        )
+    with (run_dir / EVALS).open("a", encoding="utf-8") as out:
+        out.write(json.dumps(record) + "\n")
+    return record
+
+
+def _locate(target: Path, step: int | None) -> tuple[Path, int | None]:
+    """(run directory, step) of an eval target: a run directory or `RUN/checkpoints/<update>`."""
+    if not target.exists():
+        raise UserError(f"{target}: no such directory")
+    if (target / CONFIG).is_file():
+        return target, step
+    run_dir = target.parent.parent
+    if target.parent.name == CHECKPOINTS and target.name.isdigit() and (run_dir / CONFIG).is_file():
+        if step is not None and step != int(target.name):
+            raise UserError(f"{target} is the checkpoint of update {target.name}, not {step}")
+        return run_dir, int(target.name)
+    raise UserError(
+        f"{target}: neither a run directory (no {CONFIG}) nor a checkpoint folder"
+        f" RUN/{CHECKPOINTS}/<update>"
+    )
+
+
+def _export(
+    path: Path,
+    draw: Callable[..., Any],
+    key: jax.Array,
+    samples: int,
+    rep_skills: int,
+    rep_rollouts: int,
+    record: dict[str, Any],
+) -> Path:
+    """Write i.i.d. rollouts and repeated rollouts of a few skills to an .npz; returns its path."""
+    if path.suffix != ".npz":
+        path = path.with_name(path.name + ".npz")
+    if not path.parent.is_dir():
+        raise UserError(f"--export-samples {path}: no such directory {path.parent}")
+    k_iid, k_u, k_rep = jax.random.split(key, 3)
+    iid = draw(k_iid, num=samples)
+    d = iid.z.shape[1]
+    u = jax.random.uniform(k_u, (rep_skills, d), jnp.float32, -1.0, 1.0)
+    rep = draw(k_rep, num=rep_skills * rep_rollouts, u=jnp.repeat(u, rep_rollouts, axis=0))
+    np.savez(
+        path,
+        z=np.asarray(iid.z),
+        obs_n=np.asarray(iid.obs_n),
+        state_n=np.asarray(iid.state_n),
+        rep_z=np.asarray(rep.z[::rep_rollouts]),
+        rep_state_n=np.asarray(rep.state_n).reshape(rep_skills, rep_rollouts, -1),
+        phi=np.float32(record["phi"]),
+        mi_nats=np.float32(record["mi_nats"]),
+    )
+    return path
+
+
+# --------------------------------------------------------------------------------------- pipeline
+def check_stages(cfg: PipelineConfig) -> None:
+    """Raise `UserError` for a listed stage that is not implemented yet."""
+    for stage in cfg.stages:
+        if stage not in IMPLEMENTED_STAGES:
+            raise UserError(
+                f"stage {stage} is not implemented yet; implemented:"
+                f" {', '.join(IMPLEMENTED_STAGES)} (edit `stages` in the pipeline"
+                " or --set stages=[train,eval])"
+            )
+
+
+def run_pipeline(
+    cfg: PipelineConfig,
+    run_dir: str | Path,
+    *,
+    resume: bool = False,
+    force: bool = False,
+    console: Console | None = None,
+    report: Callable[[str, Any], None] = lambda stage, result: None,
+) -> None:
+    """Run the stages `cfg.stages` lists, in order; `report(stage, result)` after each."""
+    check_stages(cfg)
+    run_dir = Path(run_dir)
+    for stage in cfg.stages:
+        if stage == "train":
+            result: Any = train(cfg, run_dir, resume=resume, force=force, console=console)
+        else:
+            result = evaluate_run(run_dir, samples=cfg.eval.samples, repeats=cfg.eval.repeats)
+        report(stage, result)

@@ -1,0 +1,239 @@
+"""`secli train` / `secli run` and the checkpoints: run directory, resume, refusals, NaN, Ctrl-C.
+
+All runs use the smoke pipeline (20 updates, a checkpoint every 5, a log line every 2); the
+compiled update is shared by every run in the process (`secli.stages._core`).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from secli import stages
+from secli.checkpoint import Checkpoints
+from secli.cli import app
+from secli.config import load_pipeline
+
+SMOKE = Path(__file__).parents[1] / "pipelines" / "four_rooms_nav_smoke.yaml"
+TIMING = ("wall_s", "updates_per_s")
+runner = CliRunner()
+
+
+def _train(run_dir: Path, *args: str, command: str = "train"):
+    return runner.invoke(app, [command, str(SMOKE), "--run-dir", str(run_dir), *args])
+
+
+def _metrics(run_dir: Path) -> list[dict]:
+    return [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
+
+
+def _assert_same_metrics(got: list[dict], want: list[dict]) -> None:
+    assert [r["update"] for r in got] == [r["update"] for r in want]
+    for g, w in zip(got, want, strict=True):
+        assert g.keys() == w.keys()
+        for key in g.keys() - set(TIMING):
+            assert g[key] == pytest.approx(w[key], rel=1e-5, abs=1e-6), (g["update"], key)
+
+
+def _steps(run_dir: Path) -> list[int]:
+    return Checkpoints(run_dir / "checkpoints").steps()
+
+
+def _patch_step(monkeypatch: pytest.MonkeyPatch, wrap) -> None:
+    """Make every run's update go through `wrap(step, state, key, update)`."""
+    real = stages._core
+
+    def core(env_cfg, method_cfg):
+        c = real(env_cfg, method_cfg)
+        return c._replace(step=lambda s, k, u: wrap(c.step, s, k, u))
+
+    monkeypatch.setattr(stages, "_core", core)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """An uninterrupted 20-update run."""
+    run_dir = tmp_path_factory.mktemp("reference") / "run"
+    result = _train(run_dir)
+    assert result.exit_code == 0, result.output
+    return run_dir
+
+
+def test_train_writes_the_run_directory(reference: Path) -> None:
+    assert load_pipeline(reference / "config.yaml") == load_pipeline(SMOKE)
+    lines = _metrics(reference)
+    assert [r["update"] for r in lines] == list(range(2, 21, 2))
+    assert {"update", "wall_s", "mi_train", "phi", "critic_loss", "updates_per_s"} <= set(lines[0])
+    assert all(isinstance(v, int | float) for r in lines for v in r.values())
+    assert lines[-1]["wall_s"] >= lines[0]["wall_s"] > 0
+    assert _steps(reference) == [0, 10, 15, 20]  # keep 3, and update 0 always
+
+
+def test_train_prints_devices_and_policy_size(tmp_path: Path) -> None:
+    result = _train(tmp_path / "run", "--set", "train.updates=2")
+    assert result.exit_code == 0, result.output
+    assert "devices: " in result.stdout and "|π| = 58" in result.stdout
+    assert "update 2/2  mi " in result.stdout and " upd/s" in result.stdout
+
+
+def test_checkpoint_round_trip(tmp_path: Path) -> None:
+    cfg = load_pipeline(SMOKE)
+    core = stages._core(cfg.env, cfg.method)
+    state = core.init(jax.random.PRNGKey(3))
+    later = jax.tree.map(lambda x: x + 1, state)
+    with Checkpoints(tmp_path / "ck", keep=2) as ckpt:
+        for update in (0, 5, 10, 15):
+            ckpt.save(update, later if update else state, {"update": update, "wall_s": 1.0})
+        ckpt.save(15, state, {"update": -1})  # already saved: a no-op
+    ckpt = Checkpoints(tmp_path / "ck")
+    assert ckpt.steps() == [0, 10, 15]
+    abstract = jax.eval_shape(core.init, jax.random.PRNGKey(0))
+    for update, want in ((None, later), (0, state)):
+        got, meta = ckpt.restore(abstract, update)
+        assert type(got) is type(want)
+        assert jax.tree.structure(got) == jax.tree.structure(want)
+        for a, b in zip(jax.tree.leaves(got), jax.tree.leaves(want), strict=True):
+            np.testing.assert_allclose(a, b)
+        assert meta["update"] == (update if update is not None else 15)
+
+
+def test_resume_equals_uninterrupted(tmp_path: Path, reference: Path) -> None:
+    run_dir = tmp_path / "run"
+    assert _train(run_dir, "--set", "train.updates=10").exit_code == 0
+    result = _train(run_dir, "--resume")
+    assert result.exit_code == 0, result.output
+    _assert_same_metrics(_metrics(run_dir), _metrics(reference))
+    assert load_pipeline(run_dir / "config.yaml").train.updates == 20
+
+
+def test_resume_after_a_hard_kill_between_checkpoints(tmp_path: Path, reference: Path) -> None:
+    run_dir = tmp_path / "run"
+    assert _train(run_dir, "--set", "train.updates=13").exit_code == 0
+    # A kill after update 13's line but before its checkpoint landed, mid-way through a line:
+    shutil.rmtree(run_dir / "checkpoints" / "13")
+    with (run_dir / "metrics.jsonl").open("a") as out:
+        out.write(json.dumps({"update": 14, "mi_train": 9.0}) + '\n{"update": 15, "mi_')
+    result = _train(run_dir, "--resume")
+    assert result.exit_code == 0, result.output
+    _assert_same_metrics(_metrics(run_dir), _metrics(reference))
+
+
+def test_refuses_an_existing_run_without_resume_or_force(tmp_path: Path, reference: Path) -> None:
+    run_dir = tmp_path / "run"
+    shutil.copytree(reference, run_dir)
+    result = _train(run_dir)
+    assert result.exit_code == 2
+    [line] = result.stderr.splitlines()
+    assert str(run_dir) in line and "--resume" in line and "--force" in line
+    (run_dir / "eval.jsonl").write_text("{}\n")
+    result = _train(run_dir, "--force", "--set", "train.updates=4")
+    assert result.exit_code == 0, result.output
+    assert not (run_dir / "eval.jsonl").exists()
+    assert _steps(run_dir) == [0, 4] and _metrics(run_dir)[-1]["update"] == 4
+
+
+def test_resume_of_a_finished_run_says_so(reference: Path) -> None:
+    before = (reference / "metrics.jsonl").read_text()
+    result = _train(reference, "--resume")
+    assert result.exit_code == 0, result.output
+    assert "already trained to update 20" in result.stdout
+    assert (reference / "metrics.jsonl").read_text() == before
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--resume", "--set", "seed=1"], "differs from the run's config.yaml in seed"),
+        (["--resume", "--set", "method.batch=8"], "in method.batch"),
+        (["--resume", "--force"], "--resume and --force exclude each other"),
+    ],
+)
+def test_resume_errors(tmp_path: Path, args: list[str], message: str) -> None:
+    run_dir = tmp_path / "run"
+    assert _train(run_dir, "--set", "train.updates=1").exit_code == 0
+    result = _train(run_dir, *args)
+    assert result.exit_code == 2
+    [line] = result.stderr.splitlines()
+    assert message in line
+
+
+def test_resume_of_nothing_is_an_error(tmp_path: Path) -> None:
+    result = _train(tmp_path / "missing", "--resume")
+    assert result.exit_code == 2
+    assert "not a run directory (no config.yaml)" in result.stderr
+
+
+def test_nan_metric_stops_training_and_keeps_the_last_checkpoint(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def poisoned(step, state, key, update):
+        state, metrics = step(state, key, update)
+        return state, {**metrics, "mi_train": jnp.where(update >= 6, jnp.nan, metrics["mi_train"])}
+
+    _patch_step(monkeypatch, poisoned)
+    run_dir = tmp_path / "run"
+    result = _train(run_dir)
+    assert result.exit_code == 2
+    [line] = result.stderr.splitlines()
+    assert "diverged at update 8" in line and "mi_train=nan" in line
+    assert "last good checkpoint: update 5" in line
+    assert _steps(run_dir) == [0, 5]
+    assert [r["update"] for r in _metrics(run_dir)] == [2, 4, 6]
+
+
+def test_non_finite_state_is_never_saved(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    def poisoned(step, state, key, update):
+        state, metrics = step(state, key, update)
+        if update >= 2:
+            state = jax.tree.map(lambda x: x * jnp.nan if x.dtype == jnp.float32 else x, state)
+        return state, metrics
+
+    _patch_step(monkeypatch, poisoned)
+    run_dir = tmp_path / "run"
+    result = _train(run_dir, "--set", "train.log_every=100")
+    assert result.exit_code == 2
+    assert "diverged at update 5: non-finite state" in result.stderr
+    assert _steps(run_dir) == [0]
+
+
+def test_ctrl_c_saves_a_checkpoint_and_resume_continues(
+    tmp_path: Path, reference: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def interrupted(step, state, key, update):
+        if update == 7:
+            raise KeyboardInterrupt
+        return step(state, key, update)
+
+    _patch_step(monkeypatch, interrupted)
+    run_dir = tmp_path / "run"
+    result = _train(run_dir)
+    assert result.exit_code == 130
+    [line] = result.stderr.splitlines()
+    assert line.startswith("interrupted at update 7; checkpoint saved; resume with: secli train ")
+    assert line.endswith(f"--run-dir {run_dir} --resume")
+    assert 7 in _steps(run_dir)
+    monkeypatch.undo()
+    result = _train(run_dir, "--resume")
+    assert result.exit_code == 0, result.output
+    _assert_same_metrics(_metrics(run_dir), _metrics(reference))
+
+
+def test_run_refuses_unimplemented_stages_before_training(tmp_path: Path) -> None:
+    result = _train(tmp_path / "run", "--set", "stages=[train, visualize]", command="run")
+    assert result.exit_code == 2
+    assert "stage visualize is not implemented yet" in result.stderr
+    assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("command", ["train", "eval", "run"])
+def test_help_has_an_example(command: str) -> None:
+    result = runner.invoke(app, [command, "--help"])
+    assert result.exit_code == 0
+    assert "Example: secli " + command in result.stdout
