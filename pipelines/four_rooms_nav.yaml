@@ -20,7 +20,7 @@ env:
 method:
   id: skillset_empowerment      # method id (only skillset_empowerment for now)
   skill_dim: 2                  # dimension of a skill vector z (>= 1)
-  policy_hidden: [32, 32]       # hidden layer widths of the policy MLP (each >= 1)
+  policy_hidden: [32]           # hidden layer widths of the policy MLP (each >= 1)
   sigma0: 0.1                   # std of the policy's Gaussian action noise (> 0)
   posterior: candidate          # skillset the posterior is trained on: candidate | current
 

@@ -1,0 +1,158 @@
+"""Skillset Empowerment core: the MI estimator, the perturbed policy, critic signs, learning."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+import pytest
+
+from secli import posterior as post
+from secli.algos.skillset_empowerment import SkillsetEmpowerment
+from secli.config import load_pipeline
+from secli.evaluate import EvalSettings, evaluate, held_out_mi
+from secli.nets import MLPSpec, coordinates, init_mlp, mlp_apply, mlp_apply_perturbed
+from secli.skillset import rollout, sample_noise
+
+SMOKE = Path(__file__).parents[1] / "pipelines" / "four_rooms_nav_smoke.yaml"
+FAST_EVAL = EvalSettings(samples=4096, repeats=1, max_steps=6000, eval_every=200, patience=5)
+
+
+def test_perturbed_forward_equals_copied_parameters():
+    spec = MLPSpec((4, 8, 6, 3))
+    flat = init_mlp(jax.random.PRNGKey(0), spec)
+    coords = coordinates(spec)
+    index = jnp.arange(spec.num_params)  # every coordinate: weights and biases of all layers
+    delta = jnp.linspace(-0.3, 0.3, spec.num_params)
+    x = jax.random.normal(jax.random.PRNGKey(1), (spec.num_params, 5, 4))
+    got = mlp_apply_perturbed(spec, flat, coords, index, delta, x)
+    want = jax.vmap(lambda i, d, xx: mlp_apply(spec, flat.at[i].add(d), xx))(index, delta, x)
+    np.testing.assert_allclose(got, want, atol=1e-5)
+
+
+def test_mi_estimator_known_answer():
+    """s_n = z + N(0, σ²): I ≈ d·log(2e^φ) − (d/2)·log(2πe·σ²), φ = 0 (edges cost a little)."""
+    d, sigma, n = 2, 0.05, 8192
+    k_u, k_e, k_f = jax.random.split(jax.random.PRNGKey(0), 3)
+    u = jax.random.uniform(k_u, (n, d), minval=-1.0, maxval=1.0)
+    s_n = u + sigma * jax.random.normal(k_e, (n, d))
+    want = d * np.log(2.0) - 0.5 * d * np.log(2 * np.pi * np.e * sigma**2)
+    got = float(held_out_mi(k_f, s_n, u, FAST_EVAL))
+    assert abs(got - want) < 0.1, (got, want)
+
+
+def test_mi_estimator_independent_noise_is_not_overstated():
+    """s_n independent of z: the held-out estimate stays ≤ 0.05 even with a large posterior."""
+    d, n = 2, 2048
+    k_u, k_e, k_f = jax.random.split(jax.random.PRNGKey(1), 3)
+    u = jax.random.uniform(k_u, (n, d), minval=-1.0, maxval=1.0)
+    s_n = jax.random.normal(k_e, (n, 8))
+    big = FAST_EVAL._replace(posterior_hidden=(256, 256))
+    got = float(held_out_mi(k_f, s_n, u, big))
+    assert got <= 0.05, got
+    # The same posterior scored on its own training samples overfits: the reason for held-out.
+    spec = post.posterior_spec(8, d, (256, 256))
+    psi = post.init_posterior(jax.random.PRNGKey(2), spec)
+    opt = optax.adam(1e-3)
+    psi, _ = post.train_steps(spec, opt, psi, opt.init(psi), s_n[:256], u[:256], 2000)
+    assert float(post.mi_estimate(spec, psi, s_n[:256], u[:256])) > 0.5
+
+
+def _algo(*overrides: str):
+    cfg = load_pipeline(SMOKE, list(overrides))
+    env = cfg.env.make()
+    return cfg, env, SkillsetEmpowerment(env, env.default_params, cfg.method)
+
+
+def _score(algo, env, state):
+    phi, pi = algo.greedy(state)
+    r = evaluate(
+        jax.random.PRNGKey(7),
+        env,
+        env.default_params,
+        lambda o, z: algo.policy_mean(pi, state.norm, o, z[None]),
+        phi,
+        algo.hp.sigma0,
+        algo.hp.skill_dim,
+        FAST_EVAL,
+    )
+    return r.mi_nats
+
+
+@pytest.mark.parametrize("mode", ["candidate", "current"])
+def test_critic_slopes_agree_with_finite_difference_gradient(mode):
+    """Sign agreement of the critics' slopes (actor frozen) with a finite-difference MI gradient.
+
+    The reference gradient is a central difference of Ĩ under one posterior fitted to the greedy
+    skillset (by the envelope theorem the gradient of the optimal-posterior bound), over 8192
+    rollouts with common random numbers.  Checked on the coordinates whose reference gradient is
+    in the largest half; the measured agreement is printed.
+    """
+    cfg, env, algo = _algo(
+        "method.actor_lr=0",
+        "method.phi_actor_lr=0",
+        "method.policy_hidden=[4]",
+        f"method.posterior={mode}",
+        "method.batch=64",
+        "method.critic_rate=0.02",
+    )
+    state = jax.jit(algo.init)(jax.random.PRNGKey(0))
+    step = jax.jit(algo.update)
+    for i in range(300):
+        state, _ = step(state, jax.random.PRNGKey(i))
+    slope = np.asarray(state.critic.params[:, 1])
+
+    phi, pi = algo.greedy(state)
+    noise = sample_noise(jax.random.PRNGKey(99), 8192, 2, 5, env.action_size)
+    z = jnp.exp(phi) * noise.u
+
+    def obs_n(p):
+        o, _ = rollout(
+            env,
+            env.default_params,
+            lambda ob: algo.policy_mean(p, state.norm, ob, z[None]),
+            noise,
+            0.1,
+            1,
+        )
+        return algo._with_offset(state.norm(o[0]), 0.0)
+
+    psi = state.psi
+    opt = optax.adam(1e-3)
+    psi, _ = jax.jit(
+        lambda q: post.train_steps(algo.post_spec, opt, q, opt.init(q), obs_n(pi), noise.u, 3000)
+    )(psi)
+    h = 0.05
+
+    @jax.jit
+    def fd(i):
+        e = jnp.zeros_like(pi).at[i].set(h)
+        plus = post.mi_estimate(algo.post_spec, psi, obs_n(pi + e), noise.u)
+        minus = post.mi_estimate(algo.post_spec, psi, obs_n(pi - e), noise.u)
+        return (plus - minus) / (2 * h)
+
+    grad = np.array([float(fd(i)) for i in range(algo.num_params)])
+    big = np.abs(grad) >= np.median(np.abs(grad))
+    agree = float(np.mean(np.sign(grad[big]) == np.sign(slope[big])))
+    print(f"{mode}: sign agreement on the largest half of |FD gradient|: {agree:.2f}")
+    assert agree >= 0.7
+
+
+def test_smoke_training_raises_mi():
+    cfg, env, algo = _algo(
+        "method.policy_hidden=[16]",
+        "method.posterior_hidden=[32,32]",
+        "method.batch=32",
+        "method.warm_start_samples=1024",
+    )
+    state = jax.jit(algo.init)(jax.random.PRNGKey(0))
+    before = _score(algo, env, state)
+    step = jax.jit(algo.update)
+    for i in range(1000):
+        state, metrics = step(state, jax.random.PRNGKey(i))
+    after = _score(algo, env, state)
+    print(f"untrained {before:.2f} nats -> trained {after:.2f} nats")
+    assert after > before + 0.5
