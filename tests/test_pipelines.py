@@ -1,0 +1,38 @@
+"""Every shipped pipeline validates, and one update of its algorithm runs on its domain."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import jax
+import numpy as np
+import pytest
+
+from secli.algos.skillset_empowerment import SkillsetEmpowerment
+from secli.config import load_pipeline
+
+PIPELINES = sorted((Path(__file__).parents[1] / "pipelines").glob("*.yaml"))
+TINY = [
+    "method.batch=4",
+    "method.warm_start_samples=64",
+    "method.normalizer_samples=64",
+    "method.posterior_hidden=[8]",
+]
+
+
+@pytest.mark.parametrize("path", PIPELINES, ids=lambda p: p.stem)
+def test_pipeline_validates(path):
+    assert load_pipeline(path).name == path.stem
+
+
+@pytest.mark.parametrize("env_id", ["four_rooms_pnp", "qr_nav", "qr_pnp", "mountain_car"])
+@pytest.mark.parametrize("posterior", ["candidate", "current"])
+def test_one_update_runs_on_every_domain(env_id, posterior):
+    path = Path(__file__).parents[1] / "pipelines" / f"{env_id}_quick.yaml"
+    cfg = load_pipeline(path, [*TINY, "method.policy_hidden=[2]", f"method.posterior={posterior}"])
+    env = cfg.env.make()
+    algo = SkillsetEmpowerment(env, env.default_params, cfg.method)
+    state = algo.init(jax.random.PRNGKey(0))
+    state, metrics = jax.jit(algo.update)(state, jax.random.PRNGKey(1))
+    assert int(state.update) == 1
+    assert all(np.isfinite(float(v)) for v in metrics.values()), metrics
