@@ -123,7 +123,14 @@ class SkillsetEmpowermentConfig(MethodConfig):
     candidate_steps: int = param(
         2, "Gradient steps fitting each candidate's posterior from the base posterior.", ge=0
     )
-    candidate_lr: float = param(1e-3, "Step size of the candidate posteriors' SGD.", gt=0)
+    candidate_fit: str = param(
+        "head",
+        "What each candidate's posterior refits from the base: its output layer, or all weights.",
+        choices=("head", "full"),
+    )
+    candidate_lr: float = param(
+        1e-2, "Length of each candidate-posterior gradient step (parameter space).", gt=0
+    )
     warm_start_samples: int = param(
         4096, "Rollouts of the initial skillset used to warm-start every posterior.", ge=16
     )

@@ -41,12 +41,37 @@ def init_posterior(key: jax.Array, spec: MLPSpec) -> jax.Array:
 
 def log_prob(spec: MLPSpec, psi: jax.Array, x: jax.Array, u: jax.Array) -> jax.Array:
     """log N(u; m(x), s(x)²) summed over skill dimensions: x [..., in], u [..., d] -> [...]."""
-    out = mlp_apply(spec, psi, x)
+    return _gaussian_log_prob(mlp_apply(spec, psi, x), u)
+
+
+def _gaussian_log_prob(out: jax.Array, u: jax.Array) -> jax.Array:
     d = u.shape[-1]
     mean, raw = out[..., :d], out[..., d:]
     log_std = LOG_STD_MIN + (LOG_STD_MAX - LOG_STD_MIN) * jax.nn.sigmoid(raw + _RAW_OFFSET)
     z = (u - mean) * jnp.exp(-log_std)
     return jnp.sum(-0.5 * z**2 - log_std - _HALF_LOG_2PI, axis=-1)
+
+
+def split_head(spec: MLPSpec, psi: jax.Array) -> tuple[MLPSpec, jax.Array, jax.Array]:
+    """Split a posterior into its trunk (all hidden layers) and its linear output head.
+
+    Returns (trunk spec, trunk params, head params [(hidden + 1) · 2d]); see `features`.
+    """
+    offset, _, _ = spec.layers()[-1]
+    return MLPSpec(spec.sizes[:-1], spec.activation), psi[:offset], psi[offset:]
+
+
+def features(trunk: MLPSpec, params: jax.Array, x: jax.Array) -> jax.Array:
+    """The last hidden layer's activations [..., hidden] of a trunk from `split_head`."""
+    h = mlp_apply(trunk, params, x)
+    return jnp.tanh(h) if trunk.activation == "tanh" else jax.nn.relu(h)
+
+
+def head_log_prob(head: jax.Array, h: jax.Array, u: jax.Array) -> jax.Array:
+    """`log_prob` from features h [..., hidden] and head params (from `split_head`) -> [...]."""
+    hidden, out = h.shape[-1], 2 * u.shape[-1]
+    w, b = head[: hidden * out].reshape(hidden, out), head[hidden * out :]
+    return _gaussian_log_prob(h @ w + b, u)
 
 
 def mi_estimate(spec: MLPSpec, psi: jax.Array, x: jax.Array, u: jax.Array) -> jax.Array:
@@ -75,6 +100,21 @@ def train_steps(
 
     (psi, opt_state), _ = jax.lax.scan(body, (psi, opt_state), None, length=steps)
     return psi, opt_state
+
+
+def normalized_descent(loss, params: jax.Array, steps: int, step_length: float) -> jax.Array:
+    """`steps` gradient steps of fixed length `step_length` (Euclidean, parameter space).
+
+    The step's size does not grow with the loss's sharpness, so the same setting is stable for a
+    wide posterior early in training and a sharp one late (plain gradient descent with a fixed
+    rate diverges once the posterior's std shrinks, since the gradients grow like 1/std²).
+    """
+
+    def body(_, p):
+        g = jax.grad(loss)(p)
+        return p - step_length * g / (jnp.linalg.norm(g) + 1e-12)
+
+    return jax.lax.fori_loop(0, steps, body, params)
 
 
 class FitResult(NamedTuple):

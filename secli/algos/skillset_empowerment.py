@@ -42,7 +42,7 @@ import optax
 
 from secli import posterior as post
 from secli.nets import MLPSpec, coordinates, init_mlp, mlp_apply, mlp_apply_perturbed
-from secli.skillset import Normalizer, entropy_z, rollout, sample_noise
+from secli.skillset import LOG2, Normalizer, entropy_z, rollout, sample_noise
 
 
 class Critic(NamedTuple):
@@ -87,7 +87,6 @@ class SkillsetEmpowerment:
         self.post_spec = post.posterior_spec(obs + 1, d, hp.posterior_hidden)
         self.critic_spec = MLPSpec((1, *hp.critic_hidden, 1), "tanh")
         self.post_opt = optax.adam(hp.posterior_lr)
-        self.cand_opt = optax.sgd(hp.candidate_lr)
         self.lam_opt = optax.adam(hp.actor_lr)
         self.mu_opt = optax.adam(hp.phi_actor_lr)
         self.critic_opt = optax.adam(hp.critic_lr)
@@ -344,23 +343,36 @@ class SkillsetEmpowerment:
     def _candidate_scores(self, psi: jax.Array, pair_x: jax.Array, u: jax.Array) -> jax.Array:
         """Fit a posterior to each candidate of an antithetic pair and score it (eqs. 16–17).
 
-        Each candidate's posterior starts from the base posterior `psi` and takes
-        `candidate_steps` plain gradient steps of maximum likelihood on that candidate's own
-        rollouts, which it then scores.  pair_x: normalised s_n [2, B, obs] of the (+, -)
-        candidates; u: unit skills [B, d].  Returns the two candidates' Ĩ [2], nats.
+        Each candidate's posterior starts from the base posterior `psi` and is fitted by
+        `candidate_steps` fixed-length gradient steps (`secli.posterior.normalized_descent`) of
+        maximum likelihood on that candidate's own
+        rollouts, which it then scores.  `candidate_fit: head` fits only the output layer over
+        the base posterior's features (a linear-Gaussian head: cheap, and little room to fit
+        sampling noise); `full` fits every weight.  pair_x: normalised s_n [2, B, obs] of the
+        (+, -) candidates; u: unit skills [B, d].  Returns the two candidates' Ĩ [2], nats.
         """
+        steps, lr, d = self.hp.candidate_steps, self.hp.candidate_lr, u.shape[-1]
+        if self.hp.candidate_fit == "head":
+            trunk, trunk_params, head0 = post.split_head(self.post_spec, psi)
 
-        def fit_and_score(x):
+            def fit_head(x):
+                h = post.features(trunk, trunk_params, self._with_offset(x, 0.0))
+
+                def loss(head):
+                    return -jnp.mean(post.head_log_prob(head, h, u))
+
+                head = post.normalized_descent(loss, head0, steps, lr)
+                return jnp.mean(post.head_log_prob(head, h, u)) + d * LOG2
+
+            return jax.vmap(fit_head)(pair_x)
+
+        def fit_full(x):
             x = self._with_offset(x, 0.0)
-            psi_c, _ = post.train_steps(
-                self.post_spec,
-                self.cand_opt,
-                psi,
-                self.cand_opt.init(psi),
-                x,
-                u,
-                self.hp.candidate_steps,
-            )
+
+            def loss(p):
+                return -jnp.mean(post.log_prob(self.post_spec, p, x, u))
+
+            psi_c = post.normalized_descent(loss, psi, steps, lr)
             return post.mi_estimate(self.post_spec, psi_c, x, u)
 
-        return jax.vmap(fit_and_score)(pair_x)
+        return jax.vmap(fit_full)(pair_x)
