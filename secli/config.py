@@ -153,6 +153,9 @@ class SkillsetEmpowermentConfig(MethodConfig):
     critic_hidden: tuple[int, ...] = param((16,), "Hidden widths of each MLP critic.", ge=1)
     critic_lr: float = param(1e-2, "Adam learning rate of the MLP critics.", gt=0)
     critic_steps: int = param(5, "MLP critic Adam steps per update.", ge=1)
+    candidate_chunk: int = param(
+        256, "Candidate skillsets rolled out together (memory/cache trade-off; same results).", ge=1
+    )
     normalizer_samples: int = param(
         1024, "Random-action rollouts used to fit the observation normaliser.", ge=16
     )

@@ -156,3 +156,15 @@ def test_smoke_training_raises_mi():
     after = _score(algo, env, state)
     print(f"untrained {before:.2f} nats -> trained {after:.2f} nats")
     assert after > before + 0.5
+
+
+def test_candidate_chunking_does_not_change_the_update():
+    def one_update(chunk):
+        _, _, algo = _algo(f"method.candidate_chunk={chunk}")
+        state = algo.init(jax.random.PRNGKey(0))
+        return jax.jit(algo.update)(state, jax.random.PRNGKey(1))
+
+    (s1, m1), (s2, m2) = one_update(7), one_update(1000)
+    for a, b in zip(jax.tree.leaves(s1), jax.tree.leaves(s2), strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6)
+    assert m1.keys() == m2.keys()

@@ -36,3 +36,16 @@ def test_one_update_runs_on_every_domain(env_id, posterior):
     state, metrics = jax.jit(algo.update)(state, jax.random.PRNGKey(1))
     assert int(state.update) == 1
     assert all(np.isfinite(float(v)) for v in metrics.values()), metrics
+
+
+@pytest.mark.parametrize("option", ["method.critic=mlp", "method.candidate_fit=full"])
+def test_method_options_run(option):
+    path = Path(__file__).parents[1] / "pipelines" / "four_rooms_nav_smoke.yaml"
+    cfg = load_pipeline(path, [*TINY, option])
+    env = cfg.env.make()
+    algo = SkillsetEmpowerment(env, env.default_params, cfg.method)
+    state = algo.init(jax.random.PRNGKey(0))
+    step = jax.jit(algo.update)
+    for i in range(3):
+        state, metrics = step(state, jax.random.PRNGKey(i))
+    assert all(np.isfinite(float(v)) for v in metrics.values()), metrics

@@ -9,14 +9,15 @@ One update (`update`, one jitted function, no host sync):
    difference of a pair is not swamped by sampling noise.  A perturbed coordinate is applied as a
    rank-one correction on the shared weights (`secli.nets.mlp_apply_perturbed`): no |π|×|π|
    matrix of parameter copies.
-3. Posteriors (eq. 16).  `posterior: candidate` (the paper): |π| posteriors
-   q_ψi(z | s0, φ, π_i, s_n), one per coordinate, trained by maximum likelihood on the rollouts of
-   *that coordinate's* candidates; each is conditioned on which candidate produced a sample
-   through the offset (π_i - π̄_i)/σ_p = ±1 (s0 and φ̄ are constant within an update, so they are
-   not inputs).  They persist across updates (warm start) and take `posterior_steps` Adam steps
-   per update, all |π| in one `jax.vmap`.  One more posterior serves the φ pair.
-   `posterior: current` (the eq. 6–7 ablation): ONE posterior q_ψ(z | s_n), trained on rollouts
-   of the greedy skillset only, scores every candidate.
+3. Posteriors (eq. 16).  A base posterior q_ψ(z | s_n), persistent across updates, first scores
+   the greedy skillset's fresh rollouts (the `mi_train` metric: a held-out training-time bound)
+   and then takes `posterior_steps` Adam steps on them.  `posterior: candidate` (the paper):
+   every candidate then gets its own posterior, the base one refitted by `candidate_steps`
+   fixed-length gradient steps of maximum likelihood on that candidate's own rollouts (its
+   output layer, `candidate_fit: head`, or every weight, `full`) — 2|π| + 2 posteriors per
+   update, all in one `jax.vmap`.  `posterior: current` (the eq. 6–7 ablation): the base
+   posterior, trained on the greedy skillset only, scores every candidate.  docs/decisions.md
+   says why the posteriors are refitted from the base each update rather than carried over.
 4. Critic targets (eq. 17): each candidate's variational MI Ĩ (eq. 8) on its B rollouts.
 5. Critics.  `critic: linear` — per coordinate a local-linear critic Q_i(Δ) = a_i + b_i·Δ in the
    offset Δ = (π_i - π̄_i)/σ_p, tracked by an exponential moving average of the pair's mean and
@@ -254,12 +255,7 @@ class SkillsetEmpowerment:
             [jnp.full(p, hp.perturb_std), jnp.full(p, -hp.perturb_std), jnp.zeros(1)]
         )
         z = jnp.exp(phi) * u
-
-        def pi_actions(obs):
-            x = jnp.concatenate([norm(obs), jnp.broadcast_to(z, obs.shape[:2] + (d,))], -1)
-            return mlp_apply_perturbed(self.policy_spec, pi, self.coords, index, delta, x)
-
-        obs_pi, _ = rollout(env, self.env_params, pi_actions, noise, hp.sigma0, 2 * p + 1)
+        obs_pi = self._candidate_rollouts(pi, norm, index, delta, z, noise)
 
         # φ candidates: (φ̄ ± σ_φ, f_λ(s0, φ̄ ± σ_φ)).
         phis = phi + hp.phi_perturb_std * jnp.array([1.0, -1.0])
@@ -334,6 +330,32 @@ class SkillsetEmpowerment:
             "phi_slope": slope_phi,
         }
         return new_state, metrics
+
+    def _candidate_rollouts(self, pi, norm, index, delta, z, noise) -> jax.Array:
+        """s_n [C, B, obs] of the C one-coordinate perturbations (index [C], delta [C]) of π.
+
+        Candidates are rolled out `candidate_chunk` at a time (`lax.map`), so each chunk's
+        activations stay in cache; the result does not depend on the chunk size.
+        """
+        hp, count = self.hp, index.shape[0]
+        chunk = min(hp.candidate_chunk, count)
+        pad = -count % chunk
+        index = jnp.concatenate([index, jnp.zeros(pad, index.dtype)]).reshape(-1, chunk)
+        delta = jnp.concatenate([delta, jnp.zeros(pad, delta.dtype)]).reshape(-1, chunk)
+
+        def one_chunk(args):
+            idx, dlt = args
+
+            def actions(obs):
+                x = jnp.concatenate(
+                    [norm(obs), jnp.broadcast_to(z, obs.shape[:2] + z.shape[1:])], -1
+                )
+                return mlp_apply_perturbed(self.policy_spec, pi, self.coords, idx, dlt, x)
+
+            return rollout(self.env, self.env_params, actions, noise, hp.sigma0, chunk)[0]
+
+        obs = jax.lax.map(one_chunk, (index, delta))
+        return obs.reshape((-1,) + obs.shape[2:])[:count]
 
     @staticmethod
     def _with_offset(x: jax.Array, offset: float) -> jax.Array:

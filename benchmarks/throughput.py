@@ -1,0 +1,138 @@
+"""Update throughput of Skillset Empowerment at several policy sizes |π|, against matmul speed.
+
+    python benchmarks/throughput.py --out benchmarks/results/throughput.json
+
+For each policy hidden width (four_rooms_nav, B = 64 by default) it reports the compile time of
+the jitted update, the median of `--repeats` timed updates after a warm-up, rollouts per second
+((2|π| + 3)·B skills per update: the antithetic pairs, the greedy and the φ pair), the update's
+matrix-multiply FLOP count from the network shapes (`update_flops`; XLA's `cost_analysis`
+counts a loop body once, not once per iteration, so it undercounts the n-step rollout), and the
+achieved FLOP/s as a fraction of this machine's dense float32 `jnp.dot` throughput measured in
+the same run.  Run it alone: timings of
+identical code on this 2-core machine vary 1.5-3x between runs, so compare ratios within a run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import time
+
+import jax
+import jax.numpy as jnp
+
+from secli.algos.skillset_empowerment import SkillsetEmpowerment
+from secli.config import load_pipeline
+
+
+def matmul_flops_per_s(n: int = 1024, repeats: int = 10) -> float:
+    """Dense float32 [n, n] @ [n, n] throughput, FLOP/s (median of `repeats`)."""
+    a = jax.random.normal(jax.random.PRNGKey(0), (n, n), jnp.float32)
+    f = jax.jit(jnp.dot)
+    f(a, a).block_until_ready()
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        f(a, a).block_until_ready()
+        times.append(time.perf_counter() - t)
+    return 2 * n**3 / statistics.median(times)
+
+
+def _macs(spec) -> int:
+    return sum(i * o for i, o in zip(spec.sizes[:-1], spec.sizes[1:], strict=True))
+
+
+def update_flops(algo: SkillsetEmpowerment) -> float:
+    """Matrix-multiply FLOPs (2 per multiply-add) of one update, from the network shapes.
+
+    Counts the policy forward passes of every rollout step, the base posterior's scoring and
+    training (a backward pass costs two forward passes), and the candidates' scoring and head
+    refits; the actors, critics and environment are left out (each under 1 % here).
+    """
+    hp, p, n = algo.hp, algo.num_params, algo.horizon
+    batch, post_macs = hp.batch, _macs(algo.post_spec)
+    rollouts = n * (2 * p + 3) * batch * _macs(algo.policy_spec)
+    base = (1 + 3 * hp.posterior_steps) * batch * post_macs
+    candidates = (2 * p + 2) * batch * post_macs
+    if hp.posterior == "candidate" and hp.candidate_fit == "head":
+        head_macs = algo.post_spec.sizes[-2] * algo.post_spec.sizes[-1]
+        candidates += (2 * p + 2) * batch * head_macs * (1 + 3 * hp.candidate_steps)
+    elif hp.posterior == "candidate":
+        candidates *= 1 + 3 * hp.candidate_steps
+    return 2.0 * (rollouts + base + candidates)
+
+
+def time_update(pipeline: str, overrides: list[str], repeats: int) -> dict:
+    cfg = load_pipeline(pipeline, overrides)
+    env = cfg.env.make()
+    algo = SkillsetEmpowerment(env, env.default_params, cfg.method)
+    state = jax.jit(algo.init)(jax.random.PRNGKey(0))
+    update = jax.jit(algo.update)
+    t = time.perf_counter()
+    compiled = update.lower(state, jax.random.PRNGKey(1)).compile()
+    compile_s = time.perf_counter() - t
+    flops = update_flops(algo)
+    state, _ = compiled(state, jax.random.PRNGKey(1))
+    jax.block_until_ready(state)
+    times = []
+    for i in range(repeats):
+        t = time.perf_counter()
+        state, _ = compiled(state, jax.random.PRNGKey(2 + i))
+        jax.block_until_ready(state)
+        times.append(time.perf_counter() - t)
+    sec = statistics.median(times)
+    skills = (2 * algo.num_params + 3) * cfg.method.batch
+    return {
+        "num_params": algo.num_params,
+        "overrides": overrides,
+        "compile_s": compile_s,
+        "ms_per_update": 1000 * sec,
+        "rollouts_per_s": skills / sec,
+        "flops_per_update": flops,
+        "flops_per_s": flops / sec,
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--pipeline", default="pipelines/four_rooms_nav_quick.yaml")
+    ap.add_argument("--hidden", type=int, nargs="+", default=[28, 114, 428])
+    ap.add_argument("--posterior", nargs="+", default=["candidate", "current"])
+    ap.add_argument("--batch", type=int, default=64)
+    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--out", required=True)
+    args = ap.parse_args()
+    peak = matmul_flops_per_s()
+    rows = []
+    for mode in args.posterior:
+        for h in args.hidden:
+            sets = [f"method.policy_hidden=[{h}]", f"method.batch={args.batch}"]
+            row = time_update(args.pipeline, [*sets, f"method.posterior={mode}"], args.repeats)
+            row.update(posterior=mode, fraction_of_matmul=row["flops_per_s"] / peak)
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    result = {
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores",
+        "devices": [str(d) for d in jax.devices()],
+        "jax": jax.__version__,
+        "matmul_flops_per_s": peak,
+        "rows": rows,
+    }
+    with open(args.out, "w") as f:
+        json.dump(result, f, indent=2)
+    print(f"matmul {peak / 1e9:.1f} GFLOP/s")
+    print("| posterior | |π| | ms/update | rollouts/s | GFLOP/update | GFLOP/s | of matmul |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for r in rows:
+        print(
+            f"| {r['posterior']} | {r['num_params']} | {r['ms_per_update']:.1f} | "
+            f"{r['rollouts_per_s']:.3g} | {r['flops_per_update'] / 1e9:.3f} | "
+            f"{r['flops_per_s'] / 1e9:.1f} | {100 * r['fraction_of_matmul']:.0f} % |"
+        )
+
+
+if __name__ == "__main__":
+    main()
