@@ -118,7 +118,7 @@ def test_critic_slopes_agree_with_finite_difference_gradient(mode):
             0.1,
             1,
         )
-        return algo._with_offset(state.norm(o[0]), 0.0)
+        return state.norm(o[0])
 
     psi = state.psi
     opt = optax.adam(1e-3)

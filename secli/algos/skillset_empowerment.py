@@ -84,8 +84,7 @@ class SkillsetEmpowerment:
         self.coords = coordinates(self.policy_spec)
         self.mu_spec = MLPSpec((obs, *hp.actor_hidden, 1), "tanh")
         self.lam_spec = MLPSpec((obs + 1, *hp.actor_hidden, self.num_params), "tanh")
-        # Posterior inputs: normalised s_n and the candidate offset (0 for the greedy skillset).
-        self.post_spec = post.posterior_spec(obs + 1, d, hp.posterior_hidden)
+        self.post_spec = post.posterior_spec(obs, d, hp.posterior_hidden)  # input: normalised s_n
         self.critic_spec = MLPSpec((1, *hp.critic_hidden, 1), "tanh")
         self.post_opt = optax.adam(hp.posterior_lr)
         self.lam_opt = optax.adam(hp.actor_lr)
@@ -165,7 +164,7 @@ class SkillsetEmpowerment:
             hp.sigma0,
             1,
         )
-        x = self._with_offset(norm(obs_n[0]), 0.0)
+        x = norm(obs_n[0])
         n_train = (4 * num) // 5
         fit = post.fit_early_stopping(
             k_f,
@@ -269,7 +268,7 @@ class SkillsetEmpowerment:
 
         # Base posterior: score the greedy rollouts before training on them (a held-out
         # training-time bound), then `posterior_steps` maximum-likelihood steps.
-        x_pi = self._with_offset(norm(obs_pi), 0.0)  # [2p+1, B, obs+1]
+        x_pi = norm(obs_pi)  # [2p+1, B, obs]
         x_phi = norm(obs_phi)  # [2, B, obs]
         mi_greedy = post.mi_estimate(self.post_spec, state.psi, x_pi[-1], u)
         psi, psi_opt = post.train_steps(
@@ -282,17 +281,17 @@ class SkillsetEmpowerment:
             hp.posterior_steps,
         )
         if hp.posterior == "candidate":
-            pair = jnp.stack([x_pi[:p, ..., :-1], x_pi[p : 2 * p, ..., :-1]], 1)  # [p,2,B,obs]
+            pair = jnp.stack([x_pi[:p], x_pi[p : 2 * p]], 1)  # [p, 2, B, obs]
             targets = jax.vmap(self._candidate_scores, (None, 0, None))(psi, pair, u)
             targets_phi = self._candidate_scores(psi, x_phi, u)
         else:
 
-            def score(x):  # [B, obs+1] -> Ĩ under the one current posterior
+            def score(x):  # [B, obs] -> Ĩ under the one current posterior
                 return post.mi_estimate(self.post_spec, psi, x, u)
 
             scores = jax.vmap(score)(x_pi[: 2 * p])
             targets = jnp.stack([scores[:p], scores[p:]], 1)
-            targets_phi = jax.vmap(score)(self._with_offset(x_phi, 0.0))
+            targets_phi = jax.vmap(score)(x_phi)
 
         critic, critic_loss = self._fit_critic(state.critic, targets)
         critic_phi, critic_phi_loss = self._fit_critic(
@@ -357,11 +356,6 @@ class SkillsetEmpowerment:
         obs = jax.lax.map(one_chunk, (index, delta))
         return obs.reshape((-1,) + obs.shape[2:])[:count]
 
-    @staticmethod
-    def _with_offset(x: jax.Array, offset: float) -> jax.Array:
-        """Append the candidate-offset input column (constant `offset`) to x [..., obs]."""
-        return jnp.concatenate([x, jnp.full(x.shape[:-1] + (1,), offset, x.dtype)], -1)
-
     def _candidate_scores(self, psi: jax.Array, pair_x: jax.Array, u: jax.Array) -> jax.Array:
         """Fit a posterior to each candidate of an antithetic pair and score it (eqs. 16–17).
 
@@ -378,7 +372,7 @@ class SkillsetEmpowerment:
             trunk, trunk_params, head0 = post.split_head(self.post_spec, psi)
 
             def fit_head(x):
-                h = post.features(trunk, trunk_params, self._with_offset(x, 0.0))
+                h = post.features(trunk, trunk_params, x)
 
                 def loss(head):
                     return -jnp.mean(post.head_log_prob(head, h, u))
@@ -389,8 +383,6 @@ class SkillsetEmpowerment:
             return jax.vmap(fit_head)(pair_x)
 
         def fit_full(x):
-            x = self._with_offset(x, 0.0)
-
             def loss(p):
                 return -jnp.mean(post.log_prob(self.post_spec, p, x, u))
 
