@@ -42,6 +42,7 @@ import numpy as np
 import optax
 
 from secli import posterior as post
+from secli.evaluate import sample_skillset
 from secli.nets import MLPSpec, coordinates, init_mlp, mlp_apply, mlp_apply_perturbed
 from secli.skillset import LOG2, Normalizer, entropy_z, rollout, sample_noise
 
@@ -154,25 +155,25 @@ class SkillsetEmpowerment:
         phi = self._phi(mu, norm)
         pi = self._pi(lam, norm, phi)
         num = hp.warm_start_samples
-        noise = sample_noise(k_s, num, hp.skill_dim, self.horizon, self.env.action_size)
-        z = jnp.exp(phi) * noise.u
-        obs_n, _ = rollout(
+        smp = sample_skillset(
+            k_s,
             self.env,
             self.env_params,
-            lambda o: self.policy_mean(pi, norm, o, z[None]),
-            noise,
+            lambda o, z: self.policy_mean(pi, norm, o, z[None]),
+            phi,
+            num,
             hp.sigma0,
-            1,
+            hp.skill_dim,
         )
-        x = norm(obs_n[0])
+        x = norm(smp.obs_n)
         n_train = (4 * num) // 5
         fit = post.fit_early_stopping(
             k_f,
             self.post_spec,
             x[:n_train],
-            noise.u[:n_train],
+            smp.u[:n_train],
             x[n_train:],
-            noise.u[n_train:],
+            smp.u[n_train:],
             learning_rate=hp.posterior_lr,
             batch_size=256,
             max_steps=5000,
