@@ -24,7 +24,7 @@ import math
 import operator
 import re
 import typing
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -159,6 +159,16 @@ class SkillsetEmpowermentConfig(MethodConfig):
     normalizer_samples: int = param(
         1024, "Random-action rollouts used to fit the observation normaliser.", ge=16
     )
+
+    def problems(self) -> Iterator[tuple[str, str]]:
+        """(field, message) for each rule that ties fields together."""
+        if abs(self.phi_init) >= self.phi_bound:
+            yield (
+                "phi_init",
+                f"must lie strictly inside (-phi_bound, phi_bound) = "
+                f"({-self.phi_bound}, {self.phi_bound}), got {self.phi_init};"
+                " change phi_init or raise phi_bound",
+            )
 
 
 METHODS: dict[str, type[MethodConfig]] = {
@@ -367,7 +377,10 @@ class _Validator:
                 kwargs[f.name] = self.value(hints[f.name], f.metadata, data[f.name], where)
             elif f.default is REQUIRED:
                 raise self.fail(where, f"missing required key ({f.metadata['doc']})")
-        return cls(**kwargs)
+        built = cls(**kwargs)
+        for name, message in getattr(built, "problems", lambda: ())():
+            raise self.fail(_join(path, name), message)
+        return built
 
     def env(self, data: dict, path: str) -> EnvConfig:
         from secli.envs import env_class, list_envs, param_defaults
@@ -382,6 +395,8 @@ class _Validator:
             else d
             for name, d in defaults.items()
         }
+        for name, message in env_class(env_id).param_problems(params):
+            raise self.fail(_join(path, name), message)
         return EnvConfig(id=env_id, params=params)
 
     def value(self, hint: Any, rules: Mapping[str, Any], value: Any, path: str) -> Any:

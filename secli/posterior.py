@@ -8,7 +8,8 @@ The posterior predicts the *unit* skill u = z / e^φ ∈ [-1, 1]^d, so its outpu
 has φ cancel exactly.  `c` is an optional conditioning vector (which candidate skillset produced
 the sample, see `secli.algos.skillset_empowerment`).  The network is an MLP over
 [normalised s_n, c] -> [m (d), raw log-std (d)]; the log-std is squashed into [LOG_STD_MIN,
-LOG_STD_MAX] (raw 0 is unit std).
+LOG_STD_MAX].  A fresh posterior predicts the marginal of u ~ U[-1, 1]^d (mean 0, std 1/√3), so
+an untrained or early-stopped posterior reads the no-information value, never less.
 """
 
 from __future__ import annotations
@@ -25,8 +26,13 @@ from secli.skillset import LOG2
 
 LOG_STD_MIN, LOG_STD_MAX = -7.0, 1.0
 _HALF_LOG_2PI = 0.5 * float(np.log(2 * np.pi))
-# raw output 0 <-> log-std 0 (unit std), so a fresh posterior starts wide.
+# raw output 0 <-> log-std 0 (unit std).
 _RAW_OFFSET = float(np.log(-LOG_STD_MIN / LOG_STD_MAX))
+# The raw output giving std 1/√3, the best Gaussian fit to u ~ U[-1, 1].
+_MARGINAL_LOG_STD = -0.5 * float(np.log(3.0))
+_MARGINAL_RAW = float(
+    np.log((_MARGINAL_LOG_STD - LOG_STD_MIN) / (LOG_STD_MAX - _MARGINAL_LOG_STD)) - _RAW_OFFSET
+)
 
 
 def posterior_spec(input_size: int, skill_dim: int, hidden: tuple[int, ...]) -> MLPSpec:
@@ -35,8 +41,12 @@ def posterior_spec(input_size: int, skill_dim: int, hidden: tuple[int, ...]) -> 
 
 
 def init_posterior(key: jax.Array, spec: MLPSpec) -> jax.Array:
-    """A fresh posterior [num_params]: small output layer, so it starts near a wide Gaussian."""
-    return init_mlp(key, spec, out_scale=0.1)
+    """A fresh posterior [num_params]: small output weights, log-std bias at the marginal's.
+
+    It starts near N(0, 1/3) per skill dimension, the Gaussian closest to u ~ U[-1, 1].
+    """
+    d = spec.sizes[-1] // 2
+    return init_mlp(key, spec, out_scale=0.1).at[-d:].set(_MARGINAL_RAW)
 
 
 def log_prob(spec: MLPSpec, psi: jax.Array, x: jax.Array, u: jax.Array) -> jax.Array:

@@ -15,6 +15,7 @@ field: the default number of primitive steps n of one skill.
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Mapping
 from typing import Any, ClassVar, NamedTuple
 
 import jax
@@ -49,6 +50,14 @@ class Env:
     def horizon(self) -> int:
         """Default number of primitive steps n of one skill."""
         return int(self._params.horizon)
+
+    @classmethod
+    def param_problems(cls, params: Mapping[str, Any]) -> Iterator[tuple[str, str]]:
+        """(field, message) for each rule that ties `Params` fields together (none by default).
+
+        Single-field ranges live in the `param_rules` class attribute.
+        """
+        return iter(())
 
     def reset(self, key: jax.Array, params: Any = None) -> tuple[jax.Array, Any]:
         raise NotImplementedError

@@ -22,7 +22,8 @@ Observation = underlying state = global positions (room centre + offset): (x, y)
 
 from __future__ import annotations
 
-from typing import ClassVar, NamedTuple
+from collections.abc import Iterator, Mapping
+from typing import Any, ClassVar, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -143,6 +144,17 @@ class FourRoomsPnP(Env):
         reach: float = 2.0
 
     param_rules: ClassVar[dict[str, dict]] = {**_COMMON_RULES, "reach": {"ge": 0}}
+
+    @classmethod
+    def param_problems(cls, params: Mapping[str, Any]) -> Iterator[tuple[str, str]]:
+        """The object's start offset must lie inside the room."""
+        half = params["room_half"]
+        if not all(abs(c) <= half for c in params["object_start"]):
+            yield (
+                "object_start",
+                f"offsets must lie in [-room_half, room_half] = [{-half}, {half}],"
+                f" got {list(params['object_start'])}",
+            )
 
     def reset(
         self, key: jax.Array, params: Params | None = None

@@ -27,7 +27,8 @@ Reward 0, never done.
 
 from __future__ import annotations
 
-from typing import ClassVar, NamedTuple
+from collections.abc import Iterator, Mapping
+from typing import Any, ClassVar, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -99,6 +100,15 @@ class QRNav(Env):
     def __init__(self, params: NamedTuple | None = None) -> None:
         super().__init__(params)
         self.observation_size = 3 * self.default_params.size**2
+
+    @classmethod
+    def param_problems(cls, params: Mapping[str, Any]) -> Iterator[tuple[str, str]]:
+        """Start cells (top-left of a 2x2 square) must lie on the grid."""
+        top = params["size"] - 2
+        for name in ("agent_start", "object_start"):
+            cell = params.get(name)
+            if cell is not None and not all(0 <= c <= top for c in cell):
+                yield name, f"cells must lie in [0, size - 2] = [0, {top}], got {list(cell)}"
 
     def reset(self, key: jax.Array, params: Params | None = None) -> tuple[jax.Array, QRNavState]:
         """Single start state (key unused): white-background obs float32 [432] and state."""
