@@ -314,24 +314,12 @@ def evaluate_run(
     record is appended to `RUN/eval.jsonl` (the only write into the run directory); `export`
     writes an .npz of rollouts (keys: see `secli eval --help`).
     """
-    run_dir, step = _locate(Path(target), step)
-    cfg = read_run_config(run_dir)
+    sk = load_skillset(target, step)
+    cfg, run_dir, step, core, hp = sk.cfg, sk.run_dir, sk.update, sk.core, sk.cfg.method
     samples = cfg.eval.samples if samples is None else samples
     repeats = cfg.eval.repeats if repeats is None else repeats
+    phi, policy_mean = sk.phi, sk.policy_mean
     ckpt_dir = run_dir / CHECKPOINTS
-    if not ckpt_dir.is_dir():
-        raise UserError(f"{run_dir}: no checkpoint ({ckpt_dir} is missing); train the run first")
-    core = _core(cfg.env, cfg.method)
-    abstract = jax.eval_shape(core.init, jax.random.PRNGKey(cfg.seed))
-    with Checkpoints(ckpt_dir) as ckpt:
-        step = ckpt.latest() if step is None else step
-        state, _ = ckpt.restore(abstract, step)
-    algo, hp = core.algo, cfg.method
-    phi, pi = algo.greedy(state)
-
-    def policy_mean(obs: jax.Array, z: jax.Array) -> jax.Array:
-        return algo.policy_mean(pi, state.norm, obs, z[None])
-
     k_eval, k_export = jax.random.split(jax.random.PRNGKey(seed))
     settings = EvalSettings(samples=samples, repeats=repeats)
     result = evaluate(
@@ -376,6 +364,41 @@ def evaluate_run(
     with (run_dir / EVALS).open("a", encoding="utf-8") as out:
         out.write(json.dumps(record) + "\n")
     return record
+
+
+class Skillset(NamedTuple):
+    """The greedy skillset of one checkpoint, ready to roll out (see `load_skillset`)."""
+
+    cfg: PipelineConfig
+    run_dir: Path
+    update: int
+    core: _Core
+    state: Any
+    phi: jax.Array  # scalar
+    pi: jax.Array  # [|π|]
+    policy_mean: Callable[[jax.Array, jax.Array], jax.Array]  # (obs [..., o], z [N, d]) -> actions
+
+
+def load_skillset(target: str | Path, step: int | None = None) -> Skillset:
+    """Restore the greedy skillset of a run directory (its latest checkpoint, or `step`) or of a
+    checkpoint folder `RUN/checkpoints/<update>`; `UserError` when there is none to restore."""
+    run_dir, step = _locate(Path(target), step)
+    cfg = read_run_config(run_dir)
+    ckpt_dir = run_dir / CHECKPOINTS
+    if not ckpt_dir.is_dir():
+        raise UserError(f"{run_dir}: no checkpoint ({ckpt_dir} is missing); train the run first")
+    core = _core(cfg.env, cfg.method)
+    abstract = jax.eval_shape(core.init, jax.random.PRNGKey(cfg.seed))
+    with Checkpoints(ckpt_dir) as ckpt:
+        step = ckpt.latest() if step is None else step
+        state, _ = ckpt.restore(abstract, step)
+    algo = core.algo
+    phi, pi = algo.greedy(state)
+
+    def policy_mean(obs: jax.Array, z: jax.Array) -> jax.Array:
+        return algo.policy_mean(pi, state.norm, obs, z[None])
+
+    return Skillset(cfg, run_dir, int(step), core, state, phi, pi, policy_mean)
 
 
 def _locate(target: Path, step: int | None) -> tuple[Path, int | None]:
