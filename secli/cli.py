@@ -236,6 +236,93 @@ def eval_(
 
 
 @command
+def visualize(
+    run_dir: Annotated[
+        Path,
+        typer.Argument(
+            help="Run directory (its latest checkpoint) or a checkpoint folder RUN/checkpoints/N.",
+            show_default=False,
+        ),
+    ],
+    out: Annotated[
+        Path | None,
+        typer.Option(help=r"Output folder \[default: RUN_DIR/figures/].", show_default=False),
+    ] = None,
+    untrained: Annotated[
+        bool,
+        typer.Option(
+            "--untrained", help="Draw the skillset of update 0 (files named *_untrained.png)."
+        ),
+    ] = False,
+    skills: Annotated[
+        int | None,
+        typer.Option(
+            min=1,
+            help=r"Skills in h_sn.png \[default: the run's visualize.skills].",
+            show_default=False,
+        ),
+    ] = None,
+    seed: Annotated[int, typer.Option(min=0, help="Random seed of the rollouts.")] = 0,
+) -> None:
+    """Draw the paper's entropy figures of a run's skillset as PNG files.
+
+    h_sn.png (H(S_n): skill-terminating states of many skills), h_sn_given_z.png
+    (H(S_n|Z): 4 skills x 12 rollouts), h_z.png (H(Z), H(Z|S_n): the skill cube
+    and posterior samples), curve.png (training curves), rollout.png (QR
+    domains: observations along one skill) and before_after.png (update 0 vs
+    now).  Prints the paths written.
+
+    Example: secli visualize checkpoints/four_rooms_nav_quick --untrained
+    """
+    from secli.visualize import visualize_run
+
+    _print_figures(visualize_run(run_dir, out=out, untrained=untrained, skills=skills, seed=seed))
+
+
+@command(name="hier-policy")
+def hier_policy(
+    run_dir: Annotated[
+        Path, typer.Argument(help="Run directory with a trained skillset.", show_default=False)
+    ],
+    task: Annotated[
+        str | None,
+        typer.Option(
+            help=r"Downstream task, TASK or ENV:TASK \[default: the run's hier_policy.task]:"
+            " four_rooms_nav:reach_offset, four_rooms_pnp:place_object, qr_nav:reach_cell,"
+            " mountain_car:reach_flag.",
+            show_default=False,
+        ),
+    ] = None,
+    iterations: Annotated[
+        int | None,
+        typer.Option(
+            min=1,
+            help=r"PPO iterations per agent \[default: the run's hier_policy.iterations].",
+            show_default=False,
+        ),
+    ] = None,
+    seed: Annotated[int, typer.Option(min=0, help="Random seed of the agents.")] = 0,
+    out: Annotated[
+        Path | None,
+        typer.Option(help=r"Output folder \[default: RUN_DIR/hier/<task>/].", show_default=False),
+    ] = None,
+) -> None:
+    """Train a hierarchical agent whose actions are the run's skills (appendix E).
+
+    Trains three PPO agents on the task for the same number of primitive
+    environment steps: over the latest skillset, over the untrained (update 0)
+    skillset, and a flat agent on primitive actions.  Writes summary.json
+    (final success rates and returns, training curves), curves.png and the
+    agents' parameters (orbax) into the output folder.
+
+    Example: secli hier-policy checkpoints/four_rooms_nav_quick --task reach_offset
+    """
+    from secli.hier_stage import hier_policy_run
+
+    _print_hier(hier_policy_run(run_dir, task=task, iterations=iterations, seed=seed, out=out))
+
+
+@command
 def run(
     pipeline: PipelineArg,
     overrides: SetOpt = None,
@@ -254,7 +341,8 @@ def run(
     run_dir = run_dir or stages.default_run_dir(cfg)
 
     def report(stage: str, result: Any) -> None:
-        (_print_train if stage == "train" else _print_eval)(result)
+        printers = {"train": _print_train, "eval": _print_eval, "visualize": _print_figures}
+        printers.get(stage, _print_hier)(result)
 
     with _on_interrupt("run", pipeline, overrides, run_dir):
         stages.run_pipeline(cfg, run_dir, resume=resume, force=force, report=report)
@@ -310,6 +398,23 @@ def _print_eval(r: dict[str, Any]) -> None:
     ]
     if r["export"]:
         lines.append(f"  samples         written to {r['export']}")
+    typer.echo("\n".join(lines))
+
+
+def _print_figures(paths: list[Path]) -> None:
+    typer.echo("\n".join(str(p) for p in paths))
+
+
+def _print_hier(s: dict[str, Any]) -> None:
+    lines = [
+        f"{s['task']} over {s['run_dir']} (skillset update {s['update']}),"
+        f" {s['primitive_steps']} primitive steps per agent:"
+    ]
+    lines += [
+        f"  {name:<10} success {a['success']:.3f}  return {a['return']:.3f}"
+        for name, a in s["agents"].items()
+    ]
+    lines.append(f"  written: {s['summary']}, {s['figure']}")
     typer.echo("\n".join(lines))
 
 

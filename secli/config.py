@@ -204,10 +204,35 @@ class VisualizeConfig:
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class HierPolicyConfig:
-    """The `hier_policy:` section: a task policy that acts by choosing learned skills."""
+    """The `hier_policy:` section: a PPO agent that acts by choosing learned skills (appendix E).
 
-    task: str = param("reach_offset", "Downstream task the high-level policy is trained on.")
-    iterations: int = param(500, "Training iterations of the high-level policy.", ge=1)
+    The trained skillset, the untrained one (update 0) and a flat PPO agent on primitive actions
+    are trained on the same task for the same number of primitive steps: `iterations` x
+    `num_envs` x `rollout_skills` x n.
+    """
+
+    task: str = param(
+        "auto",
+        "Downstream task: TASK, ENV:TASK, or auto (the domain's first task); see secli.tasks.",
+        pattern=r"auto|([a-z0-9_]+:)?[a-z0-9_]+",
+    )
+    iterations: int = param(80, "PPO iterations (one rollout and update each) per agent.", ge=1)
+    skills_per_episode: int = param(
+        4, "Episode length in skills (the flat agent gets as many times n primitive steps).", ge=1
+    )
+    num_envs: int = param(64, "Parallel episodes PPO collects from.", ge=1)
+    rollout_skills: int = param(
+        8, "Skills per episode slot per iteration (flat agent: n times as many actions).", ge=1
+    )
+    learning_rate: float = param(1e-3, "PPO Adam learning rate.", gt=0)
+    epochs: int = param(4, "PPO epochs over each rollout.", ge=1)
+    minibatches: int = param(4, "PPO minibatches per epoch.", ge=1)
+    hidden: tuple[int, ...] = param(
+        (64, 64), "Hidden widths of the PPO policy and value MLPs.", ge=1
+    )
+    entropy_coef: float = param(0.0, "PPO entropy bonus coefficient.", ge=0)
+    init_log_std: float = param(-1.0, "Initial log-std of the PPO Gaussian policies.")
+    eval_episodes: int = param(1000, "Episodes of the final deterministic-policy evaluation.", ge=1)
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -227,6 +252,20 @@ class PipelineConfig:
     visualize: VisualizeConfig = param(VisualizeConfig(), "Plot settings.")
     hier_policy: HierPolicyConfig = param(HierPolicyConfig(), "Hierarchical-policy settings.")
     stages: tuple[str, ...] = param(("train", "eval"), "Stages to run, in order.", choices=STAGES)
+
+    def problems(self) -> Iterator[tuple[str, str]]:
+        """(field, message) for each rule that ties sections together."""
+        from secli.tasks import resolve_task, tasks_of
+
+        if (
+            "hier_policy" in self.stages
+            and resolve_task(self.env.id, self.hier_policy.task) is None
+        ):
+            known = ", ".join(tasks_of(self.env.id)) or "none yet"
+            yield (
+                "hier_policy.task",
+                f"no task {self.hier_policy.task!r} for env {self.env.id}; its tasks: {known}",
+            )
 
 
 def load_pipeline(path: str | Path, overrides: Iterable[str] = ()) -> PipelineConfig:

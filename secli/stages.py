@@ -36,7 +36,6 @@ from secli.evaluate import NO_INFORMATION_PER_DIM, EvalSettings, evaluate, sampl
 from secli.progress import TrainProgress
 
 CONFIG, METRICS, EVALS, CHECKPOINTS = "config.yaml", "metrics.jsonl", "eval.jsonl", "checkpoints"
-IMPLEMENTED_STAGES = ("train", "eval")
 RESUMABLE_SECTIONS = ("train", "eval", "visualize", "hier_policy", "stages")
 """Config sections that do not change the training trajectory: they may change on --resume."""
 
@@ -451,17 +450,6 @@ def _export(
 
 
 # --------------------------------------------------------------------------------------- pipeline
-def check_stages(cfg: PipelineConfig) -> None:
-    """Raise `UserError` for a listed stage that is not implemented yet."""
-    for stage in cfg.stages:
-        if stage not in IMPLEMENTED_STAGES:
-            raise UserError(
-                f"stage {stage} is not implemented yet; implemented:"
-                f" {', '.join(IMPLEMENTED_STAGES)} (edit `stages` in the pipeline"
-                " or --set stages=[train,eval])"
-            )
-
-
 def run_pipeline(
     cfg: PipelineConfig,
     run_dir: str | Path,
@@ -471,12 +459,23 @@ def run_pipeline(
     console: Console | None = None,
     report: Callable[[str, Any], None] = lambda stage, result: None,
 ) -> None:
-    """Run the stages `cfg.stages` lists, in order; `report(stage, result)` after each."""
-    check_stages(cfg)
+    """Run the stages `cfg.stages` lists, in order; `report(stage, result)` after each.
+
+    Results: train -> `TrainResult`, eval -> the eval record, visualize -> the figure paths,
+    hier_policy -> the summary record (`secli.hier_stage`).
+    """
     run_dir = Path(run_dir)
     for stage in cfg.stages:
         if stage == "train":
             result: Any = train(cfg, run_dir, resume=resume, force=force, console=console)
-        else:
+        elif stage == "eval":
             result = evaluate_run(run_dir, samples=cfg.eval.samples, repeats=cfg.eval.repeats)
+        elif stage == "visualize":
+            from secli.visualize import visualize_run
+
+            result = visualize_run(run_dir)
+        else:
+            from secli.hier_stage import hier_policy_run
+
+            result = hier_policy_run(run_dir)
         report(stage, result)

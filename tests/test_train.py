@@ -225,13 +225,6 @@ def test_ctrl_c_saves_a_checkpoint_and_resume_continues(
     _assert_same_metrics(_metrics(run_dir), _metrics(reference))
 
 
-def test_run_refuses_unimplemented_stages_before_training(tmp_path: Path) -> None:
-    result = _train(tmp_path / "run", "--set", "stages=[train, visualize]", command="run")
-    assert result.exit_code == 2
-    assert "stage visualize is not implemented yet" in result.stderr
-    assert not (tmp_path / "run").exists()
-
-
 @pytest.mark.parametrize("command", ["train", "eval", "run"])
 def test_help_has_an_example(command: str) -> None:
     result = runner.invoke(app, [command, "--help"])

@@ -1,0 +1,1 @@
+"""Reinforcement-learning learners shared by the baselines and the hierarchical agent."""

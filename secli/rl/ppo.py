@@ -1,0 +1,277 @@
+"""Proximal Policy Optimization (Schulman et al., 2017), one jitted iteration, purejaxrl style.
+
+A Gaussian policy N(f_actor(obs), diag(e^{2·log_std})) with a state-independent learned log-std
+and a separate value MLP, trained with the clipped surrogate objective, GAE(λ) advantages
+(normalised per minibatch), a squared-error value loss and global-norm gradient clipping.  The
+environment is a `DecisionEnv`; PPO runs `num_envs` copies of it and resets an episode when it
+ends.  Episode ends (success or time limit) are treated as terminal: the decision environments
+put the remaining time in the observation, so the time limit is part of the state.
+
+    ppo = PPO(env, PPOSettings())
+    state = ppo.init(key)
+    state, metrics = jax.jit(ppo.iteration)(state, key)   # one rollout + update
+    params = state.params
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from secli.nets import MLPSpec, init_mlp, mlp_apply
+
+_HALF_LOG_2PI = 0.5 * float(np.log(2 * np.pi))
+
+
+class DecisionEnv(NamedTuple):
+    """A functional episodic environment: what PPO acts in.
+
+    reset(key) -> (obs float32 [obs_size], state); step(key, state, action float32
+    [action_size]) -> (obs, state, reward scalar, done bool, success bool).  Observations are
+    already normalised.
+    """
+
+    obs_size: int
+    action_size: int
+    reset: Callable[[jax.Array], tuple[jax.Array, Any]]
+    step: Callable[[jax.Array, Any, jax.Array], tuple[jax.Array, Any, jax.Array, jax.Array, Any]]
+
+
+class PPOSettings(NamedTuple):
+    """PPO hyperparameters (the common defaults of PPO implementations, e.g. purejaxrl)."""
+
+    num_envs: int = 64
+    rollout_len: int = 8  # decisions per environment per iteration
+    epochs: int = 4
+    minibatches: int = 4
+    learning_rate: float = 3e-4
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip: float = 0.2
+    entropy_coef: float = 0.0
+    value_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    hidden: tuple[int, ...] = (64, 64)
+    init_log_std: float = 0.0
+
+
+class Params(NamedTuple):
+    """Policy parameters: actor MLP [.], value MLP [.], log-std [action_size]."""
+
+    actor: jax.Array
+    critic: jax.Array
+    log_std: jax.Array
+
+
+class PPOState(NamedTuple):
+    """Training state: parameters, optimiser state, and the `num_envs` running episodes."""
+
+    params: Params
+    opt_state: Any
+    env_state: Any
+    obs: jax.Array  # [num_envs, obs_size]
+    episode_return: jax.Array  # [num_envs], return so far of the running episodes
+
+
+class Transition(NamedTuple):
+    obs: jax.Array
+    action: jax.Array
+    log_prob: jax.Array
+    value: jax.Array
+    reward: jax.Array
+    done: jax.Array
+    episode_return: jax.Array  # return of the episode including this step
+    success: jax.Array
+
+
+def gaussian_log_prob(x: jax.Array, mean: jax.Array, log_std: jax.Array) -> jax.Array:
+    """log N(x; mean, e^{2 log_std}) summed over the last axis."""
+    z = (x - mean) * jnp.exp(-log_std)
+    return jnp.sum(-0.5 * z**2 - log_std - _HALF_LOG_2PI, axis=-1)
+
+
+class PPO:
+    """PPO on one `DecisionEnv`; every method is pure and jit-able."""
+
+    def __init__(self, env: DecisionEnv, settings: PPOSettings) -> None:
+        self.env, self.s = env, settings
+        self.actor_spec = MLPSpec((env.obs_size, *settings.hidden, env.action_size), "tanh")
+        self.critic_spec = MLPSpec((env.obs_size, *settings.hidden, 1), "tanh")
+        self.optimizer = optax.chain(
+            optax.clip_by_global_norm(settings.max_grad_norm), optax.adam(settings.learning_rate)
+        )
+
+    def init(self, key: jax.Array) -> PPOState:
+        """Fresh parameters (small actor output layer) and `num_envs` freshly reset episodes."""
+        k_a, k_c, k_env = jax.random.split(key, 3)
+        params = Params(
+            actor=init_mlp(k_a, self.actor_spec, out_scale=0.01),
+            critic=init_mlp(k_c, self.critic_spec),
+            log_std=jnp.full(self.env.action_size, self.s.init_log_std, jnp.float32),
+        )
+        obs, env_state = jax.vmap(self.env.reset)(jax.random.split(k_env, self.s.num_envs))
+        return PPOState(
+            params,
+            self.optimizer.init(params),
+            env_state,
+            obs,
+            jnp.zeros(self.s.num_envs, jnp.float32),
+        )
+
+    def act(self, params: Params, obs: jax.Array) -> jax.Array:
+        """The deterministic (mean) action [..., action_size] for obs [..., obs_size]."""
+        return mlp_apply(self.actor_spec, params.actor, obs)
+
+    def value(self, params: Params, obs: jax.Array) -> jax.Array:
+        """V(obs) [...]."""
+        return mlp_apply(self.critic_spec, params.critic, obs)[..., 0]
+
+    def iteration(self, state: PPOState, key: jax.Array) -> tuple[PPOState, dict[str, jax.Array]]:
+        """Collect `rollout_len` steps in each of `num_envs` episodes, then update.
+
+        Metrics (scalars): `return` and `success` — mean return and success rate of the episodes
+        that ended in this rollout (NaN if none did) — `episodes` (how many ended), the losses.
+        """
+        k_roll, k_update = jax.random.split(key)
+        state, batch = self._rollout(state, k_roll)
+        advantages, targets = self._gae(state.params, batch, state.obs)
+        params, opt_state, losses = self._update(
+            state.params, state.opt_state, batch, advantages, targets, k_update
+        )
+        ended = jnp.sum(batch.done)
+        per_episode = jnp.where(ended > 0, 1.0 / jnp.maximum(ended, 1), jnp.nan)
+        metrics = {
+            "return": jnp.sum(batch.episode_return * batch.done) * per_episode,
+            "success": jnp.sum(batch.success * batch.done) * per_episode,
+            "episodes": ended.astype(jnp.float32),
+            **losses,
+        }
+        return state._replace(params=params, opt_state=opt_state), metrics
+
+    def _rollout(self, state: PPOState, key: jax.Array) -> tuple[PPOState, Transition]:
+        env, n = self.env, self.s.num_envs
+
+        def step(carry, k):
+            params, env_state, obs, ep_ret = carry
+            k_a, k_s, k_r = jax.random.split(k, 3)
+            mean = self.act(params, obs)
+            action = mean + jnp.exp(params.log_std) * jax.random.normal(k_a, mean.shape)
+            log_prob = gaussian_log_prob(action, mean, params.log_std)
+            value = self.value(params, obs)
+            next_obs, next_state, reward, done, success = jax.vmap(env.step)(
+                jax.random.split(k_s, n), env_state, action
+            )
+            reset_obs, reset_state = jax.vmap(env.reset)(jax.random.split(k_r, n))
+            next_state = jax.tree.map(
+                lambda r, s: jnp.where(done.reshape((n,) + (1,) * (s.ndim - 1)), r, s),
+                reset_state,
+                next_state,
+            )
+            next_obs = jnp.where(done[:, None], reset_obs, next_obs)
+            ep_ret = ep_ret + reward
+            t = Transition(obs, action, log_prob, value, reward, done, ep_ret, success)
+            return (params, next_state, next_obs, jnp.where(done, 0.0, ep_ret)), t
+
+        carry = (state.params, state.env_state, state.obs, state.episode_return)
+        (_, env_state, obs, ep_ret), batch = jax.lax.scan(
+            step, carry, jax.random.split(key, self.s.rollout_len)
+        )
+        return state._replace(env_state=env_state, obs=obs, episode_return=ep_ret), batch
+
+    def _gae(self, params: Params, batch: Transition, last_obs: jax.Array):
+        s = self.s
+
+        def body(carry, t):
+            gae, next_value = carry
+            live = 1.0 - t.done.astype(jnp.float32)
+            delta = t.reward + s.gamma * next_value * live - t.value
+            gae = delta + s.gamma * s.gae_lambda * live * gae
+            return (gae, t.value), gae
+
+        init = (jnp.zeros_like(batch.value[0]), self.value(params, last_obs))
+        _, advantages = jax.lax.scan(body, init, batch, reverse=True)
+        return advantages, advantages + batch.value
+
+    def _update(self, params, opt_state, batch, advantages, targets, key):
+        s = self.s
+        flat = jax.tree.map(lambda x: x.reshape((-1,) + x.shape[2:]), (batch, advantages, targets))
+        size = flat[1].shape[0]
+        mb = size // s.minibatches
+
+        def loss_fn(p, b, adv, tgt):
+            mean = self.act(p, b.obs)
+            log_prob = gaussian_log_prob(b.action, mean, p.log_std)
+            ratio = jnp.exp(log_prob - b.log_prob)
+            adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+            surrogate = jnp.minimum(
+                ratio * adv, jnp.clip(ratio, 1 - s.clip, 1 + s.clip) * adv
+            ).mean()
+            value_loss = 0.5 * jnp.mean((self.value(p, b.obs) - tgt) ** 2)
+            entropy = jnp.sum(p.log_std + 0.5 + _HALF_LOG_2PI)
+            total = -surrogate + s.value_coef * value_loss - s.entropy_coef * entropy
+            return total, (value_loss, entropy)
+
+        def minibatch(carry, idx):
+            p, o = carry
+            part = jax.tree.map(lambda x: x[idx], flat)
+            (loss, aux), g = jax.value_and_grad(loss_fn, has_aux=True)(p, *part)
+            updates, o = self.optimizer.update(g, o, p)
+            return (optax.apply_updates(p, updates), o), (loss, *aux)
+
+        def epoch(carry, k):
+            perm = jax.random.permutation(k, size)[: mb * s.minibatches]
+            return jax.lax.scan(minibatch, carry, perm.reshape(s.minibatches, mb))
+
+        (params, opt_state), (loss, value_loss, entropy) = jax.lax.scan(
+            epoch, (params, opt_state), jax.random.split(key, s.epochs)
+        )
+        return (
+            params,
+            opt_state,
+            {"loss": loss.mean(), "value_loss": value_loss.mean(), "entropy": entropy.mean()},
+        )
+
+    def evaluate(
+        self, params: Params, key: jax.Array, episodes: int, max_steps: int
+    ) -> dict[str, jax.Array]:
+        """Mean return and success rate of `episodes` episodes of the deterministic policy.
+
+        `max_steps` must be at least the environment's episode length.
+        """
+        env = self.env
+        obs, env_state = jax.vmap(env.reset)(jax.random.split(key, episodes))
+
+        def step(carry, k):
+            obs, env_state, ret, ended, succeeded = carry
+            obs2, env_state2, reward, done, success = jax.vmap(env.step)(
+                jax.random.split(k, episodes), env_state, self.act(params, obs)
+            )
+            live = ~ended
+            return (
+                obs2,
+                env_state2,
+                ret + jnp.where(live, reward, 0.0),
+                ended | done,
+                succeeded | (live & success),
+            ), None
+
+        init = (
+            obs,
+            env_state,
+            jnp.zeros(episodes),
+            jnp.zeros(episodes, bool),
+            jnp.zeros(episodes, bool),
+        )
+        (_, _, ret, ended, succeeded), _ = jax.lax.scan(
+            step, init, jax.random.split(jax.random.fold_in(key, 1), max_steps)
+        )
+        return {
+            "return": ret.mean(),
+            "success": succeeded.mean(),
+            "ended": ended.mean(),
+        }

@@ -1,0 +1,139 @@
+"""Downstream tasks, PPO and the hierarchical agent (`secli hier-policy`)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from secli.cli import app
+from secli.envs import make
+from secli.hier import flat_agent_env, skill_agent_env, skill_from_action
+from secli.rl.ppo import PPO, DecisionEnv, PPOSettings
+from secli.tasks import TASKS, resolve_task, tasks_of
+
+runner = CliRunner()
+SMOKE = Path(__file__).parents[1] / "pipelines" / "four_rooms_nav_smoke.yaml"
+
+
+def test_skills_are_tanh_scaled_by_e_phi() -> None:
+    a = jnp.array([[-50.0, 0.0], [0.5, 50.0]])
+    z = skill_from_action(a, jnp.float32(0.7))
+    np.testing.assert_allclose(z, np.exp(0.7) * np.tanh(np.asarray(a)), rtol=1e-6)
+    assert float(jnp.max(jnp.abs(z))) <= np.exp(0.7) * (1 + 1e-6)
+
+
+def test_task_names_resolve() -> None:
+    assert resolve_task("four_rooms_nav", "auto") is TASKS["four_rooms_nav:reach_offset"]
+    assert resolve_task("four_rooms_nav", "four_rooms_nav:reach_offset") is not None
+    assert resolve_task("four_rooms_nav", "qr_nav:reach_cell") is None
+    assert resolve_task("qr_pnp", "auto") is None
+    assert tasks_of("mountain_car") == ["reach_flag"]
+
+
+def test_reach_offset_rewards_in_room_distance() -> None:
+    env = make("four_rooms_nav")
+    task = TASKS["four_rooms_nav:reach_offset"]
+    _, state = env.reset(jax.random.PRNGKey(0))
+    state = state._replace(agent=jnp.array([1.0, 2.0]), centre=jnp.array([6.0, -6.0]))
+    reward, success = task.skill_end_reward(state, jnp.array([1.3, 2.4]), env.default_params)
+    assert float(reward) == pytest.approx(-0.5) and bool(success)
+    reward, success = task.skill_end_reward(state, jnp.array([1.0, 3.0]), env.default_params)
+    assert float(reward) == pytest.approx(-1.0) and not bool(success)
+    goals = jax.vmap(task.sample_goal, (0, None))(
+        jax.random.split(jax.random.PRNGKey(1), 1000), env.default_params
+    )
+    assert goals.shape == (1000, 2) and float(jnp.max(jnp.abs(goals))) <= 5.0
+
+
+def test_reach_flag_is_gymnasiums_reward() -> None:
+    env = make("mountain_car")
+    task = TASKS["mountain_car:reach_flag"]
+    _, state = env.reset(jax.random.PRNGKey(0))
+    reward, success = task.step_reward(
+        jnp.array([2.0]), state, task.sample_goal(None, None), env.default_params
+    )
+    assert float(reward) == pytest.approx(-0.1 * 10) and not bool(success)  # clipped force, x10
+    at_flag = state._replace(position=jnp.float32(0.5), velocity=jnp.float32(0.01))
+    reward, success = task.step_reward(jnp.array([0.0]), at_flag, jnp.zeros(0), env.default_params)
+    assert float(reward) == pytest.approx(100.0) and bool(success)
+
+
+def test_ppo_learns_a_contextual_bandit() -> None:
+    def reset(key):
+        goal = jax.random.uniform(key, (2,), minval=-1, maxval=1)
+        return goal, goal
+
+    def step(key, goal, action):
+        reward = -jnp.linalg.norm(action - goal)
+        return goal, goal, reward, jnp.bool_(True), reward > -0.2
+
+    ppo = PPO(DecisionEnv(2, 2, reset, step), PPOSettings(num_envs=32, learning_rate=1e-3))
+    state = ppo.init(jax.random.PRNGKey(0))
+    before = ppo.evaluate(state.params, jax.random.PRNGKey(1), 500, 1)
+    iteration = jax.jit(ppo.iteration)
+    for k in jax.random.split(jax.random.PRNGKey(2), 40):
+        state, metrics = iteration(state, k)
+    after = ppo.evaluate(state.params, jax.random.PRNGKey(1), 500, 1)
+    assert float(metrics["episodes"]) == 32 * 8
+    assert float(before["return"]) < -0.7 and float(after["return"]) > -0.3
+
+
+def test_agents_share_episode_length_and_observation() -> None:
+    env = make("four_rooms_nav")
+    p = env.default_params
+    task = TASKS["four_rooms_nav:reach_offset"]
+    hier = skill_agent_env(
+        env, p, task, lambda o: o / 6, lambda o, z: z, jnp.float32(0.0), 2, 0.1, 3
+    )
+    flat = flat_agent_env(env, p, task, lambda o: o / 6, 0.1, 3)
+    assert hier.obs_size == flat.obs_size == 2 + 2 + 1
+    assert (hier.action_size, flat.action_size) == (2, 2)
+
+    def episode_length(denv, action):
+        obs, st = denv.reset(jax.random.PRNGKey(0))
+        st = st._replace(goal=jnp.array([5.0, 5.0]))  # far: no early success
+        for t in range(100):
+            obs, st, _, done, _ = denv.step(jax.random.PRNGKey(t), st, action)
+            if done:
+                return t + 1
+        return None
+
+    assert episode_length(hier, jnp.array([-1.0, -1.0])) == 3
+    assert episode_length(flat, jnp.array([-1.0, -1.0])) == 3 * 5
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    run_dir = tmp_path_factory.mktemp("hier") / "run"
+    result = runner.invoke(app, ["train", str(SMOKE), "--run-dir", str(run_dir)])
+    assert result.exit_code == 0, result.output
+    return run_dir
+
+
+def test_hier_policy_smoke(run_dir: Path) -> None:
+    result = runner.invoke(app, ["hier-policy", str(run_dir), "--iterations", "12"])
+    assert result.exit_code == 0, result.output
+    out = run_dir / "hier" / "reach_offset"
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["task"] == "four_rooms_nav:reach_offset" and summary["update"] == 20
+    assert summary["primitive_steps"] == 12 * 64 * 8 * 5
+    assert set(summary["agents"]) == {"trained", "untrained", "flat"}
+    for agent in summary["agents"].values():
+        assert 0.0 <= agent["success"] <= 1.0 and len(agent["curve"]) == 12
+        first, last = agent["curve"][0]["return"], agent["curve"][-1]["return"]
+        assert last > first  # PPO improves the return over its first iteration
+    assert (out / "curves.png").stat().st_size > 10_000
+    assert (out / "policies").is_dir()
+    assert "trained" in result.stdout and "success" in result.stdout
+
+
+def test_hier_policy_rejects_a_task_of_another_domain(run_dir: Path) -> None:
+    result = runner.invoke(app, ["hier-policy", str(run_dir), "--task", "reach_cell"])
+    assert result.exit_code == 2
+    assert "not a task of four_rooms_nav; its tasks: reach_offset" in result.stderr
