@@ -11,6 +11,9 @@ put the remaining time in the observation, so the time limit is part of the stat
     state = ppo.init(key)
     state, metrics = jax.jit(ppo.iteration)(state, key)   # one rollout + update
     params = state.params
+
+`Learner` is the update alone (parameters, GAE, clipped-surrogate epochs), for algorithms that
+collect their own transitions (VIC).
 """
 
 from __future__ import annotations
@@ -58,6 +61,7 @@ class PPOSettings(NamedTuple):
     max_grad_norm: float = 0.5
     hidden: tuple[int, ...] = (64, 64)
     init_log_std: float = 0.0
+    learn_log_std: bool = True  # False: the policy's std stays e^init_log_std
 
 
 class Params(NamedTuple):
@@ -95,93 +99,58 @@ def gaussian_log_prob(x: jax.Array, mean: jax.Array, log_std: jax.Array) -> jax.
     return jnp.sum(-0.5 * z**2 - log_std - _HALF_LOG_2PI, axis=-1)
 
 
-class PPO:
-    """PPO on one `DecisionEnv`; every method is pure and jit-able."""
+class Learner:
+    """The PPO update for observations [obs_size] and actions [action_size].
 
-    def __init__(self, env: DecisionEnv, settings: PPOSettings) -> None:
-        self.env, self.s = env, settings
-        self.actor_spec = MLPSpec((env.obs_size, *settings.hidden, env.action_size), "tanh")
-        self.critic_spec = MLPSpec((env.obs_size, *settings.hidden, 1), "tanh")
+    The actor sees the first `actor_inputs` observation entries (default all), the value MLP all
+    of them, so a value can condition on what the policy must not (e.g. elapsed time).
+    """
+
+    def __init__(
+        self,
+        obs_size: int,
+        action_size: int,
+        settings: PPOSettings,
+        actor_inputs: int | None = None,
+    ) -> None:
+        self.s = settings
+        self.actor_inputs = obs_size if actor_inputs is None else actor_inputs
+        self.actor_spec = MLPSpec((self.actor_inputs, *settings.hidden, action_size), "tanh")
+        self.critic_spec = MLPSpec((obs_size, *settings.hidden, 1), "tanh")
         self.optimizer = optax.chain(
             optax.clip_by_global_norm(settings.max_grad_norm), optax.adam(settings.learning_rate)
         )
 
-    def init(self, key: jax.Array) -> PPOState:
-        """Fresh parameters (small actor output layer) and `num_envs` freshly reset episodes."""
-        k_a, k_c, k_env = jax.random.split(key, 3)
+    def init(self, key: jax.Array, actor: jax.Array | None = None) -> tuple[Params, Any]:
+        """(fresh parameters, optimiser state); `actor` replaces the small random actor."""
+        k_a, k_c = jax.random.split(key)
         params = Params(
-            actor=init_mlp(k_a, self.actor_spec, out_scale=0.01),
+            actor=init_mlp(k_a, self.actor_spec, out_scale=0.01) if actor is None else actor,
             critic=init_mlp(k_c, self.critic_spec),
-            log_std=jnp.full(self.env.action_size, self.s.init_log_std, jnp.float32),
+            log_std=jnp.full(self.actor_spec.sizes[-1], self.s.init_log_std, jnp.float32),
         )
-        obs, env_state = jax.vmap(self.env.reset)(jax.random.split(k_env, self.s.num_envs))
-        return PPOState(
-            params,
-            self.optimizer.init(params),
-            env_state,
-            obs,
-            jnp.zeros(self.s.num_envs, jnp.float32),
-        )
+        return params, self.optimizer.init(params)
 
     def act(self, params: Params, obs: jax.Array) -> jax.Array:
         """The deterministic (mean) action [..., action_size] for obs [..., obs_size]."""
-        return mlp_apply(self.actor_spec, params.actor, obs)
+        return mlp_apply(self.actor_spec, params.actor, obs[..., : self.actor_inputs])
 
     def value(self, params: Params, obs: jax.Array) -> jax.Array:
         """V(obs) [...]."""
         return mlp_apply(self.critic_spec, params.critic, obs)[..., 0]
 
-    def iteration(self, state: PPOState, key: jax.Array) -> tuple[PPOState, dict[str, jax.Array]]:
-        """Collect `rollout_len` steps in each of `num_envs` episodes, then update.
+    def sample(self, params: Params, obs: jax.Array, key: jax.Array):
+        """(action, its log-probability, V(obs)) for obs [..., obs_size]."""
+        mean = self.act(params, obs)
+        action = mean + jnp.exp(params.log_std) * jax.random.normal(key, mean.shape)
+        return action, gaussian_log_prob(action, mean, params.log_std), self.value(params, obs)
 
-        Metrics (scalars): `return` and `success` — mean return and success rate of the episodes
-        that ended in this rollout (NaN if none did) — `episodes` (how many ended), the losses.
-        """
-        k_roll, k_update = jax.random.split(key)
-        state, batch = self._rollout(state, k_roll)
-        advantages, targets = self._gae(state.params, batch, state.obs)
-        params, opt_state, losses = self._update(
-            state.params, state.opt_state, batch, advantages, targets, k_update
-        )
-        ended = jnp.sum(batch.done)
-        per_episode = jnp.where(ended > 0, 1.0 / jnp.maximum(ended, 1), jnp.nan)
-        metrics = {
-            "return": jnp.sum(batch.episode_return * batch.done) * per_episode,
-            "success": jnp.sum(batch.success * batch.done) * per_episode,
-            "episodes": ended.astype(jnp.float32),
-            **losses,
-        }
-        return state._replace(params=params, opt_state=opt_state), metrics
-
-    def _rollout(self, state: PPOState, key: jax.Array) -> tuple[PPOState, Transition]:
-        env, n = self.env, self.s.num_envs
-
-        def step(carry, k):
-            params, env_state, obs, ep_ret = carry
-            k_a, k_s, k_r = jax.random.split(k, 3)
-            mean = self.act(params, obs)
-            action = mean + jnp.exp(params.log_std) * jax.random.normal(k_a, mean.shape)
-            log_prob = gaussian_log_prob(action, mean, params.log_std)
-            value = self.value(params, obs)
-            next_obs, next_state, reward, done, success = jax.vmap(env.step)(
-                jax.random.split(k_s, n), env_state, action
-            )
-            reset_obs, reset_state = jax.vmap(env.reset)(jax.random.split(k_r, n))
-            next_state = jax.tree.map(
-                lambda r, s: jnp.where(done.reshape((n,) + (1,) * (s.ndim - 1)), r, s),
-                reset_state,
-                next_state,
-            )
-            next_obs = jnp.where(done[:, None], reset_obs, next_obs)
-            ep_ret = ep_ret + reward
-            t = Transition(obs, action, log_prob, value, reward, done, ep_ret, success)
-            return (params, next_state, next_obs, jnp.where(done, 0.0, ep_ret)), t
-
-        carry = (state.params, state.env_state, state.obs, state.episode_return)
-        (_, env_state, obs, ep_ret), batch = jax.lax.scan(
-            step, carry, jax.random.split(key, self.s.rollout_len)
-        )
-        return state._replace(env_state=env_state, obs=obs, episode_return=ep_ret), batch
+    def learn(
+        self, params: Params, opt_state: Any, batch: Transition, last_obs: jax.Array, key: jax.Array
+    ) -> tuple[Params, Any, dict[str, jax.Array]]:
+        """GAE on `batch` [T, E, ...] (bootstrapped from V(last_obs [E, obs])), then the epochs."""
+        advantages, targets = self._gae(params, batch, last_obs)
+        return self._update(params, opt_state, batch, advantages, targets, key)
 
     def _gae(self, params: Params, batch: Transition, last_obs: jax.Array):
         s = self.s
@@ -205,14 +174,15 @@ class PPO:
 
         def loss_fn(p, b, adv, tgt):
             mean = self.act(p, b.obs)
-            log_prob = gaussian_log_prob(b.action, mean, p.log_std)
+            log_std = p.log_std if s.learn_log_std else jax.lax.stop_gradient(p.log_std)
+            log_prob = gaussian_log_prob(b.action, mean, log_std)
             ratio = jnp.exp(log_prob - b.log_prob)
             adv = (adv - adv.mean()) / (adv.std() + 1e-8)
             surrogate = jnp.minimum(
                 ratio * adv, jnp.clip(ratio, 1 - s.clip, 1 + s.clip) * adv
             ).mean()
             value_loss = 0.5 * jnp.mean((self.value(p, b.obs) - tgt) ** 2)
-            entropy = jnp.sum(p.log_std + 0.5 + _HALF_LOG_2PI)
+            entropy = jnp.sum(log_std + 0.5 + _HALF_LOG_2PI)
             total = -surrogate + s.value_coef * value_loss - s.entropy_coef * entropy
             return total, (value_loss, entropy)
 
@@ -235,6 +205,70 @@ class PPO:
             opt_state,
             {"loss": loss.mean(), "value_loss": value_loss.mean(), "entropy": entropy.mean()},
         )
+
+
+class PPO:
+    """PPO on one `DecisionEnv`: its episodes, reset when they end, and the `Learner` update."""
+
+    def __init__(self, env: DecisionEnv, settings: PPOSettings) -> None:
+        self.env, self.s = env, settings
+        self.learner = Learner(env.obs_size, env.action_size, settings)
+        self.act = self.learner.act
+
+    def init(self, key: jax.Array) -> PPOState:
+        """Fresh parameters (small actor output layer) and `num_envs` freshly reset episodes."""
+        k_p, k_env = jax.random.split(key)
+        params, opt_state = self.learner.init(k_p)
+        obs, env_state = jax.vmap(self.env.reset)(jax.random.split(k_env, self.s.num_envs))
+        return PPOState(params, opt_state, env_state, obs, jnp.zeros(self.s.num_envs, jnp.float32))
+
+    def iteration(self, state: PPOState, key: jax.Array) -> tuple[PPOState, dict[str, jax.Array]]:
+        """Collect `rollout_len` steps in each of `num_envs` episodes, then update.
+
+        Metrics (scalars): `return` and `success` — mean return and success rate of the episodes
+        that ended in this rollout (NaN if none did) — `episodes` (how many ended), the losses.
+        """
+        k_roll, k_update = jax.random.split(key)
+        state, batch = self._rollout(state, k_roll)
+        params, opt_state, losses = self.learner.learn(
+            state.params, state.opt_state, batch, state.obs, k_update
+        )
+        ended = jnp.sum(batch.done)
+        per_episode = jnp.where(ended > 0, 1.0 / jnp.maximum(ended, 1), jnp.nan)
+        metrics = {
+            "return": jnp.sum(batch.episode_return * batch.done) * per_episode,
+            "success": jnp.sum(batch.success * batch.done) * per_episode,
+            "episodes": ended.astype(jnp.float32),
+            **losses,
+        }
+        return state._replace(params=params, opt_state=opt_state), metrics
+
+    def _rollout(self, state: PPOState, key: jax.Array) -> tuple[PPOState, Transition]:
+        env, n = self.env, self.s.num_envs
+
+        def step(carry, k):
+            params, env_state, obs, ep_ret = carry
+            k_a, k_s, k_r = jax.random.split(k, 3)
+            action, log_prob, value = self.learner.sample(params, obs, k_a)
+            next_obs, next_state, reward, done, success = jax.vmap(env.step)(
+                jax.random.split(k_s, n), env_state, action
+            )
+            reset_obs, reset_state = jax.vmap(env.reset)(jax.random.split(k_r, n))
+            next_state = jax.tree.map(
+                lambda r, s: jnp.where(done.reshape((n,) + (1,) * (s.ndim - 1)), r, s),
+                reset_state,
+                next_state,
+            )
+            next_obs = jnp.where(done[:, None], reset_obs, next_obs)
+            ep_ret = ep_ret + reward
+            t = Transition(obs, action, log_prob, value, reward, done, ep_ret, success)
+            return (params, next_state, next_obs, jnp.where(done, 0.0, ep_ret)), t
+
+        carry = (state.params, state.env_state, state.obs, state.episode_return)
+        (_, env_state, obs, ep_ret), batch = jax.lax.scan(
+            step, carry, jax.random.split(key, self.s.rollout_len)
+        )
+        return state._replace(env_state=env_state, obs=obs, episode_return=ep_ret), batch
 
     def evaluate(
         self, params: Params, key: jax.Array, episodes: int, max_steps: int
