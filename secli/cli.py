@@ -348,6 +348,54 @@ def run(
         stages.run_pipeline(cfg, run_dir, resume=resume, force=force, report=report)
 
 
+@command
+def report(
+    run_dirs: Annotated[
+        list[Path],
+        typer.Argument(
+            help="Evaluated run directories, or folders of them (e.g. checkpoints/).",
+            show_default=False,
+        ),
+    ],
+    markdown: Annotated[
+        Path | None,
+        typer.Option(metavar="FILE", help="Also write the table as markdown.", show_default=False),
+    ] = None,
+    json_file: Annotated[
+        Path | None,
+        typer.Option(
+            "--json", metavar="FILE", help="Also write the groups as JSON.", show_default=False
+        ),
+    ] = None,
+) -> None:
+    """Tabulate evaluated runs like the paper's Table 1: Ĩ in nats per domain and method.
+
+    Each run counts with its latest evaluation in eval.jsonl (run `secli
+    eval` first).  A path without config.yaml stands for its immediate
+    subdirectories that have one.  Runs are grouped by domain (env.id) and
+    method (method.id; `skillset_empowerment (current)` for posterior:
+    current): mean ± sample std over runs (seeds), the paper's figure in
+    brackets, then per domain the no-information reading and mean updates.
+
+    Example: secli report checkpoints/ --markdown table1.md --json table1.json
+    """
+    import json
+
+    from rich.console import Console
+
+    from secli import report as rp
+
+    groups = rp.aggregate(rp.collect(run_dirs))
+    console = Console()
+    console.print(rp.to_table(groups))
+    for line in rp.notes(groups):
+        console.print(line, markup=False, highlight=False)
+    if markdown is not None:
+        markdown.write_text(rp.to_markdown(groups), encoding="utf-8")
+    if json_file is not None:
+        json_file.write_text(json.dumps(rp.to_records(groups), indent=2) + "\n", encoding="utf-8")
+
+
 @contextlib.contextmanager
 def _on_interrupt(
     name: str, pipeline: Path, overrides: list[str] | None, run_dir: Path

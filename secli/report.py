@@ -1,0 +1,240 @@
+"""`secli report`: the paper's Table 1 from evaluated run directories.
+
+`collect` reads each run's config.yaml and the latest-update record of its eval.jsonl (written by
+`secli eval`), `aggregate` groups the runs by (domain, method) into mean ± sample std over runs,
+and `to_table` / `to_markdown` / `to_records` render the groups.  Nothing here imports JAX.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import statistics
+from collections import Counter, defaultdict
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import yaml
+from rich.table import Table
+from rich.text import Text
+
+from secli.errors import UserError
+
+OURS = "skillset_empowerment"
+CURRENT = f"{OURS} (current)"  # the eq. 7 ablation: posterior trained on the current skillset
+
+# Held-out skillset size in nats, mean ± std over 5 seeds: Table 1 of "Skillset Empowerment"
+# (Learning large skillsets in stochastic settings with empowerment); mountain_car and ant are
+# OURS figures from the paper's text.  RIG has no figure.
+PAPER: dict[tuple[str, str], tuple[float, float]] = {
+    ("four_rooms_nav", OURS): (5.1, 0.3),
+    ("four_rooms_nav", "vic"): (0.2, 0.4),
+    ("four_rooms_nav", "gcrl"): (0.3, 0.4),
+    ("four_rooms_pnp", OURS): (8.7, 0.3),
+    ("four_rooms_pnp", "vic"): (-0.1, 0.3),
+    ("four_rooms_pnp", "gcrl"): (3.9, 0.6),
+    ("qr_nav", OURS): (3.5, 0.1),
+    ("qr_nav", "vic"): (-0.4, 0.0),
+    ("qr_nav", "gcrl"): (-0.4, 0.3),
+    ("qr_pnp", OURS): (6.0, 0.2),
+    ("qr_pnp", "vic"): (-0.6, 0.1),
+    ("qr_pnp", "gcrl"): (-2.6, 5.8),
+    ("mountain_car", OURS): (5.3, 0.3),
+    ("ant", OURS): (16.8, 1.8),
+}
+DOMAINS = ("four_rooms_nav", "four_rooms_pnp", "qr_nav", "qr_pnp", "mountain_car", "ant")
+METHODS = (OURS, CURRENT, "vic", "gcrl", "rig")
+"""Row and column order; other domains and methods follow, sorted."""
+
+HEADER = (
+    "Held-out skillset size Ĩ(Z; S_n) in nats (`secli eval`, latest update of each run):"
+    " mean ± std over runs (seeds), paper Table 1 figure in brackets."
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class RunResult:
+    """One run directory's latest evaluation."""
+
+    run_dir: Path
+    domain: str
+    method: str
+    seed: int
+    update: int
+    mi_nats: float
+    no_information_nats: float
+
+
+@dataclasses.dataclass(frozen=True)
+class Group:
+    """The runs of one (domain, method): mean and sample std (ddof=1; 0 for one run) of Ĩ."""
+
+    domain: str
+    method: str
+    mean: float
+    std: float
+    seeds: int  # distinct seeds
+    runs: int
+    updates: float  # mean over runs
+    paper_mean: float | None
+    paper_std: float | None
+    no_information_nats: float  # mean over runs (the same for runs of one skill_dim)
+    run_dirs: list[str]
+    shared_seeds: list[int]  # seeds used by more than one run
+
+
+def run_dirs(paths: Iterable[Path]) -> list[Path]:
+    """The run directories among `paths`: a path with a config.yaml, or else the immediate
+    subdirectories of it that have one (a `checkpoints/`-style parent); duplicates dropped."""
+    found: dict[Path, Path] = {}
+    for path in paths:
+        dirs = [path] if (path / "config.yaml").is_file() else []
+        if not dirs and path.is_dir():
+            dirs = sorted(p for p in path.iterdir() if (p / "config.yaml").is_file())
+        if not dirs:
+            raise UserError(
+                f"{path}: not a run directory (no config.yaml in it or its subdirectories);"
+                " give run directories made by `secli train`, or a folder of them"
+            )
+        for d in dirs:
+            found.setdefault(d.resolve(), d)
+    return list(found.values())
+
+
+def collect(paths: Iterable[Path]) -> list[RunResult]:
+    """The latest evaluation (last-written record of the highest update) of each run directory."""
+    return [_read_run(d) for d in run_dirs(paths)]
+
+
+def _read_run(run_dir: Path) -> RunResult:
+    path = run_dir / "config.yaml"
+    try:
+        cfg = yaml.safe_load(path.read_text(encoding="utf-8"))
+        seed, domain, method = cfg["seed"], cfg["env"]["id"], cfg["method"]["id"]
+    except (yaml.YAMLError, TypeError, KeyError) as e:
+        msg = f"{path}: not a secli run config (needs seed, env.id, method.id): {e!r}"
+        raise UserError(msg) from None
+    if method == OURS and cfg["method"].get("posterior") == "current":
+        method = CURRENT
+    records = _read_jsonl(run_dir / "eval.jsonl")
+    if not records:
+        raise UserError(f"{run_dir}: no evaluation in eval.jsonl; run `secli eval {run_dir}` first")
+    latest = max(reversed(records), key=lambda r: r["update"])
+    return RunResult(
+        run_dir=run_dir,
+        domain=domain,
+        method=method,
+        seed=seed,
+        update=latest["update"],
+        mi_nats=float(latest["mi_nats"]),
+        no_information_nats=float(latest["no_information_nats"]),
+    )
+
+
+EVAL_KEYS = {"mi_nats", "no_information_nats"}
+
+
+def _read_jsonl(path: Path) -> list[dict[str, Any]]:
+    """The well-formed evaluation records: an integer `update` and the `EVAL_KEYS` (none if there
+    is no file)."""
+    if not path.is_file():
+        return []
+    records = []
+    for line in path.read_text(encoding="utf-8").splitlines():
+        try:
+            r = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        if isinstance(r, dict) and isinstance(r.get("update"), int) and r.keys() >= EVAL_KEYS:
+            records.append(r)
+    return records
+
+
+def aggregate(results: Iterable[RunResult]) -> list[Group]:
+    """One `Group` per (domain, method), in table order."""
+    grouped: dict[tuple[str, str], list[RunResult]] = defaultdict(list)
+    for r in results:
+        grouped[r.domain, r.method].append(r)
+    groups = []
+    for (domain, method), runs in grouped.items():
+        mi = [r.mi_nats for r in runs]
+        seeds = Counter(r.seed for r in runs)
+        paper_mean, paper_std = PAPER.get((domain, method), (None, None))
+        groups.append(
+            Group(
+                domain=domain,
+                method=method,
+                mean=statistics.fmean(mi),
+                std=statistics.stdev(mi) if len(mi) > 1 else 0.0,
+                seeds=len(seeds),
+                runs=len(runs),
+                updates=statistics.fmean(r.update for r in runs),
+                paper_mean=paper_mean,
+                paper_std=paper_std,
+                no_information_nats=statistics.fmean(r.no_information_nats for r in runs),
+                run_dirs=[str(r.run_dir) for r in runs],
+                shared_seeds=sorted(s for s, n in seeds.items() if n > 1),
+            )
+        )
+    return sorted(groups, key=lambda g: (_order(g.domain, DOMAINS), _order(g.method, METHODS)))
+
+
+def _order(name: str, known: tuple[str, ...]) -> tuple[int, str]:
+    return (known.index(name), "") if name in known else (len(known), name)
+
+
+def _grid(groups: list[Group], sep: str = " ") -> tuple[list[str], list[list[str]]]:
+    """Header (domain, one column per method) and rows (one per domain) of cell texts; `sep`
+    goes before the paper figure."""
+    methods = sorted({g.method for g in groups}, key=lambda m: _order(m, METHODS))
+    cells = {(g.domain, g.method): _cell(g, sep) for g in groups}
+    domains = list(dict.fromkeys(g.domain for g in groups))
+    rows = [[d, *(cells.get((d, m), "–") for m in methods)] for d in domains]
+    return ["domain", *methods], rows
+
+
+def _cell(g: Group, sep: str) -> str:
+    text = f"{g.mean:.2f} ± {g.std:.2f} ({g.seeds})"
+    return text if g.paper_mean is None else f"{text}{sep}[{g.paper_mean:.1f} ± {g.paper_std:.1f}]"
+
+
+def notes(groups: list[Group]) -> list[str]:
+    """Per domain: the no-information reading and the mean updates; then shared-seed warnings."""
+    lines = []
+    for domain in dict.fromkeys(g.domain for g in groups):
+        here = [g for g in groups if g.domain == domain]
+        no_info = " / ".join(dict.fromkeys(f"{g.no_information_nats:.2f}" for g in here))
+        updates = ", ".join(f"{g.method} {g.updates:g}" for g in here)
+        lines.append(f"{domain}: no information {no_info} nats; updates: {updates}")
+    lines += [
+        f"warning: {g.domain} / {g.method}: runs share seed"
+        f" {', '.join(map(str, g.shared_seeds))}: {', '.join(g.run_dirs)}"
+        for g in groups
+        if g.shared_seeds
+    ]
+    return lines
+
+
+def to_table(groups: list[Group]) -> Table:
+    """The terminal table (rich): the paper figure on a second line of each cell."""
+    header, rows = _grid(groups, sep="\n")
+    table = Table(title=HEADER, title_justify="left")
+    for i, name in enumerate(header):
+        table.add_column(name, no_wrap=i == 0, overflow="fold")
+    for row in rows:
+        table.add_row(*map(Text, row))  # Text: no markup, "[5.1 ± 0.3]" is literal
+    return table
+
+
+def to_markdown(groups: list[Group]) -> str:
+    """A GitHub markdown table with the header line and the notes as a list."""
+    header, rows = _grid(groups)
+    lines = [HEADER, "", "| " + " | ".join(header) + " |", "|" + " --- |" * len(header)]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join([*lines, "", *(f"- {n}" for n in notes(groups))]) + "\n"
+
+
+def to_records(groups: list[Group]) -> list[dict[str, Any]]:
+    """The groups as JSON-ready dicts (the fields of `Group`)."""
+    return [dataclasses.asdict(g) for g in groups]
