@@ -18,7 +18,7 @@ import time
 
 import jax
 
-from secli.algos.skillset_empowerment import SkillsetEmpowerment
+from secli.algos import make_algorithm
 from secli.config import load_pipeline
 from secli.evaluate import EvalSettings, evaluate
 
@@ -33,7 +33,7 @@ def main() -> None:
     args = ap.parse_args()
     cfg = load_pipeline(args.pipeline, args.overrides)
     env = cfg.env.make()
-    algo = SkillsetEmpowerment(env, env.default_params, cfg.method)
+    algo = make_algorithm(env, env.default_params, cfg.method)
     settings = EvalSettings(samples=cfg.eval.samples, repeats=cfg.eval.repeats)
     machine = f"{platform.machine()} {os.cpu_count()} cores, {platform.processor() or 'cpu'}"
 
@@ -61,7 +61,8 @@ def main() -> None:
             "label": args.label,
             "overrides": args.overrides,
             "env": cfg.env.id,
-            "posterior": cfg.method.posterior,
+            "method": cfg.method.id,
+            "posterior": getattr(cfg.method, "posterior", None),
             "seed": cfg.seed,
             "num_params": algo.num_params,
             "update": update,

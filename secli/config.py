@@ -171,8 +171,39 @@ class SkillsetEmpowermentConfig(MethodConfig):
             )
 
 
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class VICConfig(MethodConfig):
+    """VIC (Gregor et al. 2016): π trained by PPO on log q(z|s_n) - log φ(z), q on the current π."""
+
+    skill_dim: int = param(2, "Dimension d of a skill vector z.", ge=1)
+    policy_hidden: tuple[int, ...] = param((32,), "Hidden widths of the policy MLP f_pi.", ge=1)
+    policy_init_scale: float = param(
+        1.0, "Scale of the initial policy's output-layer weights.", gt=0
+    )
+    sigma0: float = param(0.1, "Std of the policy's Gaussian action noise (fixed).", gt=0)
+    phi: float = param(0.0, "Fixed phi (log half-side of the skill cube).")
+    posterior_hidden: tuple[int, ...] = param(
+        (64, 64), "Hidden widths of the posterior MLP q_psi.", ge=1
+    )
+    posterior_lr: float = param(1e-3, "Adam learning rate of the posterior.", gt=0)
+    posterior_steps: int = param(2, "Posterior Adam steps per update (on its rollouts).", ge=1)
+    batch: int = param(64, "Skills rolled out per update (B).", ge=2)
+    policy_lr: float = param(3e-4, "PPO Adam learning rate of the policy and value MLPs.", gt=0)
+    ppo_epochs: int = param(4, "PPO epochs per update.", ge=1)
+    ppo_minibatches: int = param(4, "PPO minibatches per epoch.", ge=1)
+    ppo_clip: float = param(0.2, "PPO ratio clip.", gt=0)
+    gae_lambda: float = param(0.95, "GAE lambda (the skill's n steps, undiscounted).", ge=0, le=1)
+    value_hidden: tuple[int, ...] = param(
+        (64, 64), "Hidden widths of the value MLP V(s_t, z, t/n).", ge=1
+    )
+    normalizer_samples: int = param(
+        1024, "Random-action rollouts used to fit the observation normaliser.", ge=16
+    )
+
+
 METHODS: dict[str, type[MethodConfig]] = {
     "skillset_empowerment": SkillsetEmpowermentConfig,
+    "vic": VICConfig,
 }
 """Method id -> its config dataclass (the `method:` section is `id` plus that class's fields)."""
 

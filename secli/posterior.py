@@ -54,10 +54,21 @@ def log_prob(spec: MLPSpec, psi: jax.Array, x: jax.Array, u: jax.Array) -> jax.A
     return _gaussian_log_prob(mlp_apply(spec, psi, x), u)
 
 
-def _gaussian_log_prob(out: jax.Array, u: jax.Array) -> jax.Array:
-    d = u.shape[-1]
+def gaussian(spec: MLPSpec, psi: jax.Array, x: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """The posterior's Gaussian over the unit skill u: (mean, log-std), each [..., d], from x
+    [..., in]."""
+    return _mean_log_std(mlp_apply(spec, psi, x))
+
+
+def _mean_log_std(out: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """Network output [..., 2d] -> (mean, log-std squashed into [LOG_STD_MIN, LOG_STD_MAX])."""
+    d = out.shape[-1] // 2
     mean, raw = out[..., :d], out[..., d:]
-    log_std = LOG_STD_MIN + (LOG_STD_MAX - LOG_STD_MIN) * jax.nn.sigmoid(raw + _RAW_OFFSET)
+    return mean, LOG_STD_MIN + (LOG_STD_MAX - LOG_STD_MIN) * jax.nn.sigmoid(raw + _RAW_OFFSET)
+
+
+def _gaussian_log_prob(out: jax.Array, u: jax.Array) -> jax.Array:
+    mean, log_std = _mean_log_std(out)
     z = (u - mean) * jnp.exp(-log_std)
     return jnp.sum(-0.5 * z**2 - log_std - _HALF_LOG_2PI, axis=-1)
 

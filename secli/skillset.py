@@ -76,6 +76,44 @@ def rollout(
     numbers).  Returns the skill-terminating observations [C, B, obs_size] and underlying states
     [C, B, underlying_size].
     """
+    (obs_n, state_n), _ = _scan_steps(
+        env, env_params, mean_action, noise, sigma0, num_candidates, False
+    )
+    return obs_n, jax.vmap(jax.vmap(env.underlying))(state_n)
+
+
+def rollout_trajectory(
+    env: Any,
+    env_params: Any,
+    mean_action: Callable[[jax.Array], jax.Array],
+    noise: RolloutNoise,
+    sigma0: float,
+) -> tuple[jax.Array, jax.Array]:
+    """Every step of B skill rollouts of one skillset, the start first: observations [n + 1, B,
+    obs_size] and underlying states [n + 1, B, underlying_size].
+
+    Same start, noise and steps as `rollout` with one candidate (`mean_action(obs [1, B,
+    obs_size]) -> [1, B, action_size]`): the last step is its s_n for the same noise.
+    """
+    obs0, state0 = env.reset(jax.random.PRNGKey(0), env_params)
+    _, (obs, states) = _scan_steps(env, env_params, mean_action, noise, sigma0, 1, True)
+    under = jax.vmap(jax.vmap(env.underlying))(jax.tree_util.tree_map(lambda x: x[:, 0], states))
+    start_obs = jnp.broadcast_to(obs0, (1,) + obs.shape[2:])
+    start_under = jnp.broadcast_to(env.underlying(state0), (1,) + under.shape[1:])
+    return jnp.concatenate([start_obs, obs[:, 0]]), jnp.concatenate([start_under, under])
+
+
+def _scan_steps(
+    env: Any,
+    env_params: Any,
+    mean_action: Callable[[jax.Array], jax.Array],
+    noise: RolloutNoise,
+    sigma0: float,
+    num_candidates: int,
+    record: bool,
+) -> tuple[tuple[jax.Array, Any], tuple[jax.Array, Any] | None]:
+    """The n steps of `rollout`: ((final obs [C, B, o], final env states), the (obs [n, C, B, o],
+    env states) after each step if `record` else None)."""
     obs0, state0 = env.reset(jax.random.PRNGKey(0), env_params)
     batch = noise.u.shape[0]
     shape = (num_candidates, batch)
@@ -90,8 +128,16 @@ def rollout(
         keys, eps = step_noise
         action = mean_action(obs) + sigma0 * eps
         obs, state, *_ = step_one(keys, state, action, env_params)
-        return (obs, state), None
+        return (obs, state), ((obs, state) if record else None)
 
     carry = (broadcast(obs0), jax.tree_util.tree_map(broadcast, state0))
-    (obs_n, state_n), _ = jax.lax.scan(body, carry, (noise.env_keys, noise.action_eps))
-    return obs_n, jax.vmap(jax.vmap(env.underlying))(state_n)
+    return jax.lax.scan(body, carry, (noise.env_keys, noise.action_eps))
+
+
+def fit_normalizer(key: jax.Array, env: Any, env_params: Any, samples: int) -> Normalizer:
+    """Mean/std of skill-terminating observations of `samples` unit-Gaussian random-action
+    rollouts from the start state (std floored at 1e-3)."""
+    size = env.action_size
+    noise = sample_noise(key, samples, 1, int(env_params.horizon), size)
+    obs_n, _ = rollout(env, env_params, lambda o: jnp.zeros(o.shape[:-1] + (size,)), noise, 1.0, 1)
+    return Normalizer(obs_n[0].mean(0), jnp.maximum(obs_n[0].std(0), 1e-3))

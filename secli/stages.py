@@ -72,10 +72,10 @@ class _Core(NamedTuple):
 @functools.lru_cache(maxsize=4)
 def _core(env_cfg: Any, method_cfg: Any) -> _Core:
     """Build (once per process and config: compiled code is reused by later stages) the core."""
-    from secli.algos.skillset_empowerment import SkillsetEmpowerment
+    from secli.algos import make_algorithm
 
     env = env_cfg.make()
-    algo = SkillsetEmpowerment(env, env.default_params, method_cfg)
+    algo = make_algorithm(env, env.default_params, method_cfg)
 
     def step(state: Any, base_key: jax.Array, update: jax.Array) -> tuple[Any, dict]:
         return algo.update(state, jax.random.fold_in(base_key, update))

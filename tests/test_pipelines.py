@@ -8,6 +8,7 @@ import jax
 import numpy as np
 import pytest
 
+from secli.algos import make_algorithm
 from secli.algos.skillset_empowerment import SkillsetEmpowerment
 from secli.config import load_pipeline
 
@@ -48,4 +49,18 @@ def test_method_options_run(option):
     step = jax.jit(algo.update)
     for i in range(3):
         state, metrics = step(state, jax.random.PRNGKey(i))
+    assert all(np.isfinite(float(v)) for v in metrics.values()), metrics
+
+
+VIC_PIPELINES = [PIPELINES[0].parent / f"vic_{d}_quick.yaml" for d in ("four_rooms_pnp", "qr_pnp")]
+
+
+@pytest.mark.parametrize("path", VIC_PIPELINES, ids=lambda p: p.stem)
+def test_one_vic_update_runs(path):
+    cfg = load_pipeline(path, ["method.batch=4", "method.normalizer_samples=64"])
+    env = cfg.env.make()
+    algo = make_algorithm(env, env.default_params, cfg.method)
+    state = algo.init(jax.random.PRNGKey(0))
+    state, metrics = jax.jit(algo.update)(state, jax.random.PRNGKey(1))
+    assert int(state.update) == 1
     assert all(np.isfinite(float(v)) for v in metrics.values()), metrics

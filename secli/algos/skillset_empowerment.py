@@ -44,7 +44,7 @@ import optax
 from secli import posterior as post
 from secli.evaluate import sample_skillset
 from secli.nets import MLPSpec, coordinates, init_mlp, mlp_apply, mlp_apply_perturbed
-from secli.skillset import LOG2, Normalizer, entropy_z, rollout, sample_noise
+from secli.skillset import LOG2, Normalizer, entropy_z, fit_normalizer, rollout, sample_noise
 
 
 class Critic(NamedTuple):
@@ -124,7 +124,7 @@ class SkillsetEmpowerment:
         """Initial state: random policy π0, φ = phi_init, fresh posteriors and zero critics."""
         hp = self.hp
         k_norm, k_pi, k_mu, k_lam, k_psi, k_q = jax.random.split(key, 6)
-        norm = self._fit_normalizer(k_norm)
+        norm = fit_normalizer(k_norm, self.env, self.env_params, hp.normalizer_samples)
         pi0 = init_mlp(k_pi, self.policy_spec, out_scale=hp.policy_init_scale)
         # Actors start with a zero output layer; their output biases are the initial skillset.
         lam = init_mlp(k_lam, self.lam_spec, out_scale=0.0).at[-self.num_params :].set(pi0)
@@ -181,16 +181,6 @@ class SkillsetEmpowerment:
             patience=5,
         )
         return fit.psi
-
-    def _fit_normalizer(self, key: jax.Array) -> Normalizer:
-        """Mean/std of skill-terminating observations under unit-Gaussian random actions."""
-        noise = sample_noise(key, self.hp.normalizer_samples, 1, self.horizon, self.env.action_size)
-        size = self.env.action_size
-        obs_n, _ = rollout(
-            self.env, self.env_params, lambda o: jnp.zeros(o.shape[:-1] + (size,)), noise, 1.0, 1
-        )
-        obs_n = obs_n[0]
-        return Normalizer(obs_n.mean(0), jnp.maximum(obs_n.std(0), 1e-3))
 
     def _init_critic(self, key: jax.Array, k: int) -> Critic:
         if self.hp.critic == "linear":

@@ -103,7 +103,8 @@ class Learner:
     """The PPO update for observations [obs_size] and actions [action_size].
 
     The actor sees the first `actor_inputs` observation entries (default all), the value MLP all
-    of them, so a value can condition on what the policy must not (e.g. elapsed time).
+    of them, so a value can condition on what the policy must not (e.g. elapsed time).  The
+    actor's hidden widths are `actor_hidden` (default `settings.hidden`, as the value MLP's).
     """
 
     def __init__(
@@ -112,10 +113,12 @@ class Learner:
         action_size: int,
         settings: PPOSettings,
         actor_inputs: int | None = None,
+        actor_hidden: tuple[int, ...] | None = None,
     ) -> None:
         self.s = settings
         self.actor_inputs = obs_size if actor_inputs is None else actor_inputs
-        self.actor_spec = MLPSpec((self.actor_inputs, *settings.hidden, action_size), "tanh")
+        hidden = settings.hidden if actor_hidden is None else actor_hidden
+        self.actor_spec = MLPSpec((self.actor_inputs, *hidden, action_size), "tanh")
         self.critic_spec = MLPSpec((obs_size, *settings.hidden, 1), "tanh")
         self.optimizer = optax.chain(
             optax.clip_by_global_norm(settings.max_grad_norm), optax.adam(settings.learning_rate)
