@@ -31,4 +31,12 @@ eval:
   samples: 8192                 # skills per repeat, split 60/20/20 train/val/test
   repeats: 5
 
-stages: [train, eval]
+visualize:
+  skills: 1000                  # skills drawn in h_sn.png
+
+hier_policy:
+  task: reach_offset            # goal in-room offset per episode; success within 0.5 (secli/tasks.py)
+  iterations: 80                # x 64 episodes x 8 skills x n = 204 800 primitive steps per agent
+  skills_per_episode: 4
+
+stages: [train, eval, visualize, hier_policy]

@@ -172,8 +172,8 @@ class SkillsetEmpowermentConfig(MethodConfig):
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
-class VICConfig(MethodConfig):
-    """VIC (Gregor et al. 2016): π trained by PPO on log q(z|s_n) - log φ(z), q on the current π."""
+class _PPOSkillsConfig(MethodConfig):
+    """Fields every PPO-trained baseline shares (`secli.algos.ppo_skills`)."""
 
     skill_dim: int = param(2, "Dimension d of a skill vector z.", ge=1)
     policy_hidden: tuple[int, ...] = param((32,), "Hidden widths of the policy MLP f_pi.", ge=1)
@@ -181,12 +181,6 @@ class VICConfig(MethodConfig):
         1.0, "Scale of the initial policy's output-layer weights.", gt=0
     )
     sigma0: float = param(0.1, "Std of the policy's Gaussian action noise (fixed).", gt=0)
-    phi: float = param(0.0, "Fixed phi (log half-side of the skill cube).")
-    posterior_hidden: tuple[int, ...] = param(
-        (64, 64), "Hidden widths of the posterior MLP q_psi.", ge=1
-    )
-    posterior_lr: float = param(1e-3, "Adam learning rate of the posterior.", gt=0)
-    posterior_steps: int = param(2, "Posterior Adam steps per update (on its rollouts).", ge=1)
     batch: int = param(64, "Skills rolled out per update (B).", ge=2)
     policy_lr: float = param(3e-4, "PPO Adam learning rate of the policy and value MLPs.", gt=0)
     ppo_epochs: int = param(4, "PPO epochs per update.", ge=1)
@@ -194,16 +188,36 @@ class VICConfig(MethodConfig):
     ppo_clip: float = param(0.2, "PPO ratio clip.", gt=0)
     gae_lambda: float = param(0.95, "GAE lambda (the skill's n steps, undiscounted).", ge=0, le=1)
     value_hidden: tuple[int, ...] = param(
-        (64, 64), "Hidden widths of the value MLP V(s_t, z, t/n).", ge=1
+        (64, 64), "Hidden widths of the value MLP V(s_t, c(z), t/n).", ge=1
     )
     normalizer_samples: int = param(
         1024, "Random-action rollouts used to fit the observation normaliser.", ge=16
     )
 
 
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class VICConfig(_PPOSkillsConfig):
+    """VIC (Gregor et al. 2016): π trained by PPO on log q(z|s_n) - log φ(z), q on the current π."""
+
+    phi: float = param(0.0, "Fixed phi (log half-side of the skill cube).")
+    posterior_hidden: tuple[int, ...] = param(
+        (64, 64), "Hidden widths of the posterior MLP q_psi.", ge=1
+    )
+    posterior_lr: float = param(1e-3, "Adam learning rate of the posterior.", gt=0)
+    posterior_steps: int = param(2, "Posterior Adam steps per update (on its rollouts).", ge=1)
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class GCRLConfig(_PPOSkillsConfig):
+    """GCRL: π(s, g) trained by PPO on log N(g; s_n, goal_std²) with reachable goals g."""
+
+    goal_std: float = param(0.5, "Std sigma_g of the fixed posterior N(g; s_n, sigma_g^2).", gt=0)
+
+
 METHODS: dict[str, type[MethodConfig]] = {
     "skillset_empowerment": SkillsetEmpowermentConfig,
     "vic": VICConfig,
+    "gcrl": GCRLConfig,
 }
 """Method id -> its config dataclass (the `method:` section is `id` plus that class's fields)."""
 
@@ -288,6 +302,24 @@ class PipelineConfig:
         """(field, message) for each rule that ties sections together."""
         from secli.tasks import resolve_task, tasks_of
 
+        if self.method.id == "gcrl":
+            goal_dims = {"four_rooms_nav": 2, "four_rooms_pnp": 4}
+            if self.env.id not in goal_dims:
+                yield (
+                    "method.id",
+                    (
+                        f"gcrl needs a reachable-goal map; it has one for {', '.join(goal_dims)},"
+                        f" not {self.env.id} (the paper uses RIG, method.id: rig, on QR)"
+                    ),
+                )
+            elif self.method.skill_dim != goal_dims[self.env.id]:
+                yield (
+                    "method.skill_dim",
+                    (
+                        f"gcrl's skills are goal states of {self.env.id}: skill_dim must be"
+                        f" {goal_dims[self.env.id]}"
+                    ),
+                )
         if (
             "hier_policy" in self.stages
             and resolve_task(self.env.id, self.hier_policy.task) is None

@@ -1,4 +1,4 @@
-"""Baselines: VIC trains on its own objective and goes through the common train/eval stages."""
+"""Baselines: each trains on its own objective and goes through the common train/eval stages."""
 
 from __future__ import annotations
 
@@ -7,14 +7,18 @@ from pathlib import Path
 
 import jax
 import numpy as np
+import pytest
 from typer.testing import CliRunner
 
 from secli.algos import make_algorithm
+from secli.algos.gcrl import log_goal_density, reachable_goal
 from secli.cli import app
 from secli.config import load_pipeline
 
 runner = CliRunner()
-VIC = Path(__file__).parents[1] / "pipelines" / "vic_four_rooms_nav_quick.yaml"
+PIPELINES = Path(__file__).parents[1] / "pipelines"
+VIC = PIPELINES / "vic_four_rooms_nav_quick.yaml"
+GCRL = PIPELINES / "gcrl_four_rooms_nav_quick.yaml"
 SMALL = ["method.batch=32", "method.normalizer_samples=256", "method.posterior_hidden=[32]"]
 
 
@@ -30,22 +34,57 @@ def test_vic_raises_its_own_objective() -> None:
         bound.append(float(metrics["mi_train"]))
     first, last = np.mean(bound[:20]), np.mean(bound[-50:])
     assert first < 0.0 < 1.0 < last, (first, last)  # no information at first (≈ -0.35 for d = 2)
-    assert float(jnp_max_abs(state.policy.log_std - np.log(0.1))) < 1e-6  # std stays sigma0
+    assert jnp_max_abs(state.policy.log_std - np.log(0.1)) < 1e-6  # std stays sigma0
 
 
 def jnp_max_abs(x) -> float:
     return float(np.max(np.abs(np.asarray(x))))
 
 
-def test_vic_run_trains_and_evaluates(tmp_path: Path) -> None:
+@pytest.mark.parametrize("pipeline", [VIC, GCRL], ids=["vic", "gcrl"])
+def test_run_trains_and_evaluates(tmp_path: Path, pipeline: Path) -> None:
     run_dir = tmp_path / "run"
     overrides = [*SMALL, "train.updates=30", "train.checkpoint_every=10", "eval.samples=512"]
     overrides += ["eval.repeats=2"]
-    args = ["run", str(VIC), "--run-dir", str(run_dir), *(f"--set={o}" for o in overrides)]
+    if pipeline == GCRL:
+        overrides.remove("method.posterior_hidden=[32]")
+    args = ["run", str(pipeline), "--run-dir", str(run_dir), *(f"--set={o}" for o in overrides)]
     result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
     [record] = [json.loads(line) for line in (run_dir / "eval.jsonl").read_text().splitlines()]
-    assert record["method"] == "vic" and record["update"] == 30
+    assert record["method"] == pipeline.stem.split("_")[0] and record["update"] == 30
     assert np.isfinite(record["mi_nats"]) and record["phi"] == 0.0
     metrics = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
     assert {"mi_train", "phi", "value_loss"} <= set(metrics[-1])
+
+
+def test_gcrl_goals_are_uniform_over_the_reachable_states() -> None:
+    env = load_pipeline(PIPELINES / "gcrl_four_rooms_pnp_quick.yaml").env.make()
+    p = env.default_params  # rooms centred at (±6, ±6), offsets within ±5
+    u = jax.random.uniform(jax.random.PRNGKey(0), (100_000, 4), minval=-1.0, maxval=1.0)
+    g = np.asarray(reachable_goal("four_rooms_pnp", u, p))
+    centre = np.sign(g[:, :2]) * 6.0
+    assert np.all(np.abs(g[:, :2] - centre) <= 5.0 + 1e-5)
+    assert np.all(np.abs(g[:, 2:] - centre) <= 5.0 + 1e-5)  # the object shares the agent's room
+    rooms = np.unique(np.sign(g[:, :2]), axis=0, return_counts=True)[1]
+    np.testing.assert_allclose(rooms / len(g), 0.25, atol=0.01)
+    offsets = (g[:, :2] - centre).ravel()
+    np.testing.assert_allclose(
+        np.histogram(offsets, bins=10, range=(-5, 5))[0] / offsets.size, 0.1, atol=0.01
+    )
+    assert log_goal_density("four_rooms_nav", p) == pytest.approx(-np.log(4 * 10**2))
+    assert log_goal_density("four_rooms_pnp", p) == pytest.approx(-np.log(4 * 10**4))
+
+
+def test_gcrl_raises_its_own_objective() -> None:
+    cfg = load_pipeline(GCRL, SMALL[:2])
+    env = cfg.env.make()
+    algo = make_algorithm(env, env.default_params, cfg.method)
+    state = algo.init(jax.random.PRNGKey(0))
+    update = jax.jit(algo.update)
+    bound = []
+    for i in range(600):
+        state, metrics = update(state, jax.random.PRNGKey(i))
+        bound.append(float(metrics["mi_train"]))
+    first, last = np.mean(bound[:20]), np.mean(bound[-50:])
+    assert last > first + 5.0, (first, last)

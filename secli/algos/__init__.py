@@ -14,6 +14,7 @@ from typing import Any
 _ALGORITHMS: dict[str, tuple[str, str]] = {
     "skillset_empowerment": ("secli.algos.skillset_empowerment", "SkillsetEmpowerment"),
     "vic": ("secli.algos.vic", "VIC"),
+    "gcrl": ("secli.algos.gcrl", "GCRL"),
 }
 
 
