@@ -25,8 +25,8 @@ method:
   policy_lr: 3.0e-4             # PPO Adam rate of policy and value MLPs
 
 train:
-  updates: 60000                # about 5 minutes on 2 cores (VIC updates are cheap)
-  checkpoint_every: 5000
+  updates: 30000                # a few minutes on 2 cores (PPO updates are cheap)
+  checkpoint_every: 3000
   keep: 3
   log_every: 100
 

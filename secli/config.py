@@ -214,10 +214,29 @@ class GCRLConfig(_PPOSkillsConfig):
     goal_std: float = param(0.5, "Std sigma_g of the fixed posterior N(g; s_n, sigma_g^2).", gt=0)
 
 
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class RIGConfig(_PPOSkillsConfig):
+    """RIG: a VAE on reachable observations, then GCRL towards latent goals from its prior."""
+
+    skill_dim: int = param(4, "Latent (goal) dimension d of the VAE.", ge=1)
+    goal_std: float = param(
+        0.2, "Std sigma_g of the fixed latent posterior N(z_g; mu_enc(s_n), sigma_g^2).", gt=0
+    )
+    vae_hidden: tuple[int, ...] = param(
+        (64,), "Hidden widths of the VAE encoder and decoder.", ge=1
+    )
+    vae_obs_std: float = param(0.1, "Std of the VAE's Gaussian pixel likelihood.", gt=0)
+    vae_samples: int = param(20000, "Reachable observations in the VAE's dataset.", ge=16)
+    vae_steps: int = param(5000, "VAE Adam steps at init.", ge=1)
+    vae_batch: int = param(256, "VAE minibatch size.", ge=1)
+    vae_lr: float = param(1e-3, "VAE Adam learning rate.", gt=0)
+
+
 METHODS: dict[str, type[MethodConfig]] = {
     "skillset_empowerment": SkillsetEmpowermentConfig,
     "vic": VICConfig,
     "gcrl": GCRLConfig,
+    "rig": RIGConfig,
 }
 """Method id -> its config dataclass (the `method:` section is `id` plus that class's fields)."""
 
@@ -302,6 +321,14 @@ class PipelineConfig:
         """(field, message) for each rule that ties sections together."""
         from secli.tasks import resolve_task, tasks_of
 
+        if self.method.id == "rig" and self.env.id not in ("qr_nav", "qr_pnp"):
+            yield (
+                "method.id",
+                (
+                    f"rig needs the environment's reachable observations; qr_nav and qr_pnp have"
+                    f" them, {self.env.id} does not (use gcrl on four rooms)"
+                ),
+            )
         if self.method.id == "gcrl":
             goal_dims = {"four_rooms_nav": 2, "four_rooms_pnp": 4}
             if self.env.id not in goal_dims:

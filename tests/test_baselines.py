@@ -6,19 +6,24 @@ import json
 from pathlib import Path
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 from typer.testing import CliRunner
 
 from secli.algos import make_algorithm
 from secli.algos.gcrl import log_goal_density, reachable_goal
+from secli.algos.rig import latent_goal
 from secli.cli import app
 from secli.config import load_pipeline
+from secli.vae import train_vae
 
 runner = CliRunner()
 PIPELINES = Path(__file__).parents[1] / "pipelines"
 VIC = PIPELINES / "vic_four_rooms_nav_quick.yaml"
 GCRL = PIPELINES / "gcrl_four_rooms_nav_quick.yaml"
+RIG = PIPELINES / "rig_qr_nav_quick.yaml"
+TINY_VAE = ["method.vae_samples=512", "method.vae_steps=300", "method.vae_hidden=[16]"]
 SMALL = ["method.batch=32", "method.normalizer_samples=256", "method.posterior_hidden=[32]"]
 
 
@@ -41,13 +46,15 @@ def jnp_max_abs(x) -> float:
     return float(np.max(np.abs(np.asarray(x))))
 
 
-@pytest.mark.parametrize("pipeline", [VIC, GCRL], ids=["vic", "gcrl"])
+@pytest.mark.parametrize("pipeline", [VIC, GCRL, RIG], ids=["vic", "gcrl", "rig"])
 def test_run_trains_and_evaluates(tmp_path: Path, pipeline: Path) -> None:
     run_dir = tmp_path / "run"
     overrides = [*SMALL, "train.updates=30", "train.checkpoint_every=10", "eval.samples=512"]
     overrides += ["eval.repeats=2"]
-    if pipeline == GCRL:
+    if pipeline != VIC:
         overrides.remove("method.posterior_hidden=[32]")
+    if pipeline == RIG:
+        overrides += TINY_VAE
     args = ["run", str(pipeline), "--run-dir", str(run_dir), *(f"--set={o}" for o in overrides)]
     result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
@@ -88,3 +95,19 @@ def test_gcrl_raises_its_own_objective() -> None:
         bound.append(float(metrics["mi_train"]))
     first, last = np.mean(bound[:20]), np.mean(bound[-50:])
     assert last > first + 5.0, (first, last)
+
+
+def test_rig_fits_its_vae_and_scores_latent_goals() -> None:
+    cfg = load_pipeline(RIG, [*SMALL[:2], *TINY_VAE])
+    env = cfg.env.make()
+    algo = make_algorithm(env, env.default_params, cfg.method)
+    keys = jax.random.split(jax.random.PRNGKey(1), 256)
+    data = jax.vmap(env.reachable_observation, (0, None))(keys, env.default_params)
+    params, losses = train_vae(algo.vae, jax.random.PRNGKey(2), data, 300, 64, 1e-3)
+    assert float(losses[-20:].mean()) < float(losses[:20].mean()) - 50.0  # the ELBO improves
+    u = jnp.array([[-1.0, -0.5, 0.0, 1.0]])
+    np.testing.assert_allclose(latent_goal(u)[0, 1:3], [-0.6745, 0.0], atol=1e-3)  # probit
+    assert np.all(np.isfinite(latent_goal(u)))
+    state = algo.init(jax.random.PRNGKey(0))
+    state, metrics = jax.jit(algo.update)(state, jax.random.PRNGKey(3))
+    assert np.isfinite(float(metrics["mi_train"])) and "vae_loss" in metrics

@@ -15,6 +15,7 @@ _ALGORITHMS: dict[str, tuple[str, str]] = {
     "skillset_empowerment": ("secli.algos.skillset_empowerment", "SkillsetEmpowerment"),
     "vic": ("secli.algos.vic", "VIC"),
     "gcrl": ("secli.algos.gcrl", "GCRL"),
+    "rig": ("secli.algos.rig", "RIG"),
 }
 
 

@@ -82,6 +82,7 @@ class QRNav(Env):
     discrete_actions = True
     stochastic = "the background QR pattern and its colour, redrawn after every step"
     description = "grid navigation seen as a 12x12 RGB image with a random QR-code background"
+    State = QRNavState
 
     class Params(NamedTuple):
         horizon: int = 5
@@ -124,6 +125,16 @@ class QRNav(Env):
         state = QRNavState(agent=jnp.clip(state.agent + _moves(action, p.threshold), 0, p.size - 2))
         return self._render(key, state, p), state, jnp.float32(0.0), jnp.bool_(False), {}
 
+    def reachable_observation(self, key: jax.Array, params: Params | None = None) -> jax.Array:
+        """An observation of a uniformly random reachable state (every cell, fresh background).
+
+        The dataset RIG's VAE is handed (paper appendix F).  float32 [432].
+        """
+        p = self.default_params if params is None else params
+        k_cell, k_render = jax.random.split(key)
+        cells = jax.random.randint(k_cell, (len(self.State._fields), 2), 0, p.size - 1)
+        return self._render(k_render, self.State(*cells), p)
+
     def underlying(self, state: QRNavState) -> jax.Array:
         """Agent top-left cell (row, col): float32 [2]."""
         return state.agent.astype(jnp.float32)
@@ -140,6 +151,7 @@ class QRPnP(QRNav):
     action_size = 4
     underlying_size = 4
     description = "grid pick-and-place seen as a 12x12 RGB image with a random QR background"
+    State = QRPnPState
 
     class Params(NamedTuple):
         horizon: int = 5

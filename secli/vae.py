@@ -1,0 +1,81 @@
+"""A Gaussian VAE over observations (Kingma & Welling, 2014), RIG's representation (appendix F).
+
+Encoder MLP x -> (mean, log-variance) of q(z|x) [d each], decoder MLP z -> sigmoid image means
+with a fixed Gaussian pixel std `obs_std`; prior N(0, I).  Trained by minibatch Adam on the
+negative ELBO per observation (nats).  Pure functions of flat parameter vectors; no I/O.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from secli.nets import MLPSpec, init_mlp, mlp_apply
+
+_HALF_LOG_2PI = 0.5 * float(np.log(2 * np.pi))
+
+
+class VAE(NamedTuple):
+    """Static shapes: observations [obs_size], latents [latent_dim], hidden widths."""
+
+    obs_size: int
+    latent_dim: int
+    hidden: tuple[int, ...]
+    obs_std: float
+
+    @property
+    def encoder(self) -> MLPSpec:
+        return MLPSpec((self.obs_size, *self.hidden, 2 * self.latent_dim), "relu")
+
+    @property
+    def decoder(self) -> MLPSpec:
+        return MLPSpec((self.latent_dim, *self.hidden, self.obs_size), "relu")
+
+    def init(self, key: jax.Array) -> tuple[jax.Array, jax.Array]:
+        """(encoder params, decoder params)."""
+        k_e, k_d = jax.random.split(key)
+        return init_mlp(k_e, self.encoder, out_scale=0.1), init_mlp(k_d, self.decoder)
+
+    def encode(self, params, x: jax.Array) -> tuple[jax.Array, jax.Array]:
+        """q(z|x): mean and log-variance [..., d] for observations x [..., obs_size]."""
+        out = mlp_apply(self.encoder, params[0], x)
+        return out[..., : self.latent_dim], jnp.clip(out[..., self.latent_dim :], -10.0, 4.0)
+
+    def decode(self, params, z: jax.Array) -> jax.Array:
+        """Decoded image means [..., obs_size] in (0, 1) for latents z [..., d]."""
+        return jax.nn.sigmoid(mlp_apply(self.decoder, params[1], z))
+
+    def loss(self, params, x: jax.Array, key: jax.Array) -> jax.Array:
+        """Mean negative ELBO (nats per observation) over x [N, obs_size]."""
+        mean, log_var = self.encode(params, x)
+        z = mean + jnp.exp(0.5 * log_var) * jax.random.normal(key, mean.shape)
+        residual = (x - self.decode(params, z)) / self.obs_std
+        log_lik = jnp.sum(-0.5 * residual**2 - np.log(self.obs_std) - _HALF_LOG_2PI, axis=-1)
+        kl = 0.5 * jnp.sum(jnp.exp(log_var) + mean**2 - 1.0 - log_var, axis=-1)
+        return jnp.mean(kl - log_lik)
+
+
+def train_vae(
+    vae: VAE, key: jax.Array, data: jax.Array, steps: int, batch: int, learning_rate: float
+):
+    """Fit `vae` to data [N, obs_size] by `steps` Adam minibatch steps; (params, loss curve)."""
+    k_init, k_loop = jax.random.split(key)
+    params = vae.init(k_init)
+    optimizer = optax.adam(learning_rate)
+
+    def step(carry, k):
+        params, opt_state = carry
+        k_idx, k_z = jax.random.split(k)
+        x = data[jax.random.randint(k_idx, (batch,), 0, data.shape[0])]
+        loss, grads = jax.value_and_grad(vae.loss)(params, x, k_z)
+        updates, opt_state = optimizer.update(grads, opt_state, params)
+        return (optax.apply_updates(params, updates), opt_state), loss
+
+    (params, _), losses = jax.lax.scan(
+        step, (params, optimizer.init(params)), jax.random.split(k_loop, steps)
+    )
+    return params, losses
