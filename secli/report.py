@@ -8,7 +8,6 @@ and `to_table` / `to_markdown` / `to_records` render the groups.  Nothing here i
 from __future__ import annotations
 
 import dataclasses
-import json
 import statistics
 from collections import Counter, defaultdict
 from collections.abc import Iterable
@@ -20,13 +19,15 @@ from rich.table import Table
 from rich.text import Text
 
 from secli.errors import UserError
+from secli.jsonl import read_records
 
 OURS = "skillset_empowerment"
 CURRENT = f"{OURS} (current)"  # the eq. 7 ablation: posterior trained on the current skillset
 
 # Held-out skillset size in nats, mean ± std over 5 seeds: Table 1 of "Skillset Empowerment"
 # (Learning large skillsets in stochastic settings with empowerment); mountain_car and ant are
-# OURS figures from the paper's text.  RIG has no figure.
+# OURS figures from the paper's text.  On the QR domains the table's GCRL column is RIG (GCRL in
+# a VAE's latent space, appendix F), so those figures sit under "rig".
 PAPER: dict[tuple[str, str], tuple[float, float]] = {
     ("four_rooms_nav", OURS): (5.1, 0.3),
     ("four_rooms_nav", "vic"): (0.2, 0.4),
@@ -36,10 +37,10 @@ PAPER: dict[tuple[str, str], tuple[float, float]] = {
     ("four_rooms_pnp", "gcrl"): (3.9, 0.6),
     ("qr_nav", OURS): (3.5, 0.1),
     ("qr_nav", "vic"): (-0.4, 0.0),
-    ("qr_nav", "gcrl"): (-0.4, 0.3),
+    ("qr_nav", "rig"): (-0.4, 0.3),
     ("qr_pnp", OURS): (6.0, 0.2),
     ("qr_pnp", "vic"): (-0.6, 0.1),
-    ("qr_pnp", "gcrl"): (-2.6, 5.8),
+    ("qr_pnp", "rig"): (-2.6, 5.8),
     ("mountain_car", OURS): (5.3, 0.3),
     ("ant", OURS): (16.8, 1.8),
 }
@@ -117,7 +118,7 @@ def _read_run(run_dir: Path) -> RunResult:
         raise UserError(msg) from None
     if method == OURS and cfg["method"].get("posterior") == "current":
         method = CURRENT
-    records = _read_jsonl(run_dir / "eval.jsonl")
+    records = _eval_records(run_dir / "eval.jsonl")
     if not records:
         raise UserError(f"{run_dir}: no evaluation in eval.jsonl; run `secli eval {run_dir}` first")
     latest = max(reversed(records), key=lambda r: r["update"])
@@ -133,22 +134,6 @@ def _read_run(run_dir: Path) -> RunResult:
 
 
 EVAL_KEYS = {"mi_nats", "no_information_nats"}
-
-
-def _read_jsonl(path: Path) -> list[dict[str, Any]]:
-    """The well-formed evaluation records: an integer `update` and the `EVAL_KEYS` (none if there
-    is no file)."""
-    if not path.is_file():
-        return []
-    records = []
-    for line in path.read_text(encoding="utf-8").splitlines():
-        try:
-            r = json.loads(line)
-        except json.JSONDecodeError:
-            continue
-        if isinstance(r, dict) and isinstance(r.get("update"), int) and r.keys() >= EVAL_KEYS:
-            records.append(r)
-    return records
 
 
 def aggregate(results: Iterable[RunResult]) -> list[Group]:
@@ -238,3 +223,8 @@ def to_markdown(groups: list[Group]) -> str:
 def to_records(groups: list[Group]) -> list[dict[str, Any]]:
     """The groups as JSON-ready dicts (the fields of `Group`)."""
     return [dataclasses.asdict(g) for g in groups]
+
+
+def _eval_records(path: Path) -> list[dict[str, Any]]:
+    """The evaluation records of an eval.jsonl that carry every key of `EVAL_KEYS`."""
+    return [r for r in read_records(path) if r.keys() >= EVAL_KEYS]

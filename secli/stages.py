@@ -33,6 +33,7 @@ from secli.checkpoint import Checkpoints
 from secli.config import PipelineConfig, config_to_dict, dump_yaml, load_pipeline
 from secli.errors import UserError
 from secli.evaluate import NO_INFORMATION_PER_DIM, EvalSettings, evaluate, sample_skillset
+from secli.jsonl import read_records
 from secli.progress import TrainProgress
 
 CONFIG, METRICS, EVALS, CHECKPOINTS = "config.yaml", "metrics.jsonl", "eval.jsonl", "checkpoints"
@@ -269,26 +270,11 @@ def _flatten(data: dict[str, Any], prefix: str = "") -> Iterator[tuple[str, Any]
             yield f"{prefix}{key}", value
 
 
-def _read_jsonl(path: Path) -> list[dict[str, Any]]:
-    """The well-formed lines of a JSONL file that carry an integer `update` (none if missing)."""
-    if not path.exists():
-        return []
-    records = []
-    for line in path.read_text(encoding="utf-8").splitlines():
-        try:
-            record = json.loads(line)
-        except json.JSONDecodeError:
-            continue
-        if isinstance(record, dict) and isinstance(record.get("update"), int):
-            records.append(record)
-    return records
-
-
 def _truncate_metrics(path: Path, upto: int) -> None:
     """Keep only the well-formed lines of updates <= `upto` (a kill leaves lines past a save)."""
     if not path.exists():
         return
-    kept = [json.dumps(r) + "\n" for r in _read_jsonl(path) if r["update"] <= upto]
+    kept = [json.dumps(r) + "\n" for r in read_records(path) if r["update"] <= upto]
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text("".join(kept), encoding="utf-8")
     tmp.replace(path)
@@ -324,7 +310,7 @@ def evaluate_run(
     result = evaluate(
         k_eval, core.env, core.env_params, policy_mean, phi, hp.sigma0, hp.skill_dim, settings
     )
-    bound = [r for r in _read_jsonl(run_dir / METRICS) if r["update"] <= step and "mi_train" in r]
+    bound = [r for r in read_records(run_dir / METRICS) if r["update"] <= step and "mi_train" in r]
     record = {
         "name": cfg.name,
         "env": cfg.env.id,

@@ -33,8 +33,9 @@ from secli import posterior as post
 from secli.checkpoint import Checkpoints
 from secli.errors import UserError
 from secli.evaluate import EvalSettings
+from secli.jsonl import read_records
 from secli.skillset import Normalizer, rollout_trajectory, sample_noise
-from secli.stages import CHECKPOINTS, EVALS, METRICS, Skillset, _read_jsonl, load_skillset
+from secli.stages import CHECKPOINTS, EVALS, METRICS, Skillset, load_skillset
 
 SKILLS, ROLLOUTS, POSTERIOR_SAMPLES = 4, 12, 5  # the paper's H(S_n|Z) and H(Z|S_n) figures
 MIN_SKILLS = 16  # the posterior of h_z.png is fitted on the N rollouts
@@ -84,9 +85,9 @@ def visualize_run(
         paths.append(_save(_draw_rollout(data.frames, size, head), out / f"rollout{suffix}.png"))
     if untrained:
         return paths
-    metrics = [r for r in _read_jsonl(sk.run_dir / METRICS) if "mi_train" in r and "phi" in r]
+    metrics = [r for r in read_records(sk.run_dir / METRICS) if "mi_train" in r and "phi" in r]
     if metrics:
-        evals = _latest_by_update(_read_jsonl(sk.run_dir / EVALS))
+        evals = _latest_by_update(read_records(sk.run_dir / EVALS))
         paths.append(_save(_draw_curve(metrics, evals, _run_line(sk)), out / "curve.png"))
     with Checkpoints(sk.run_dir / CHECKPOINTS) as ckpt:
         has_untrained = 0 in ckpt.steps()
@@ -196,7 +197,7 @@ def _run_line(sk: Skillset) -> str:
 
 def _update_line(sk: Skillset) -> str:
     """'update K, eval MI x ± y nats' (the latest eval.jsonl record of update K)."""
-    record = _latest_by_update(_read_jsonl(sk.run_dir / EVALS)).get(sk.update)
+    record = _latest_by_update(read_records(sk.run_dir / EVALS)).get(sk.update)
     if record is None:
         return f"update {sk.update}, eval MI: not evaluated"
     stderr = record.get("mi_stderr") or 0.0
