@@ -18,13 +18,15 @@ def main() -> None:
         f"Machine: {', '.join(machines)}; jax {rows[0]['jax']}. Training minutes exclude the",
         "evaluations at the marks; MI is the held-out Ĩ (nats, mean ± s.e. over repeats).",
         "",
-        "| run | env | posterior | seed | train min | updates | MI (nats) | φ | ms/update |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| run | env | method | posterior | seed | train min | updates | MI (nats) | φ"
+        " | ms/update |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in rows:
         ms = "" if r["ms_per_update"] is None else f"{r['ms_per_update']:.1f}"
         lines.append(
-            f"| {r['label']} | {r['env']} | {r['posterior']} | {r['seed']} | "
+            f"| {r['label']} | {r['env']} | {r.get('method', 'skillset_empowerment')} |"
+            f" {r['posterior'] or ''} | {r['seed']} | "
             f"{r['train_minutes']:.1f} | {r['update']} | {r['mi_nats']:.2f} ± "
             f"{r['mi_stderr']:.2f} | {r['phi']:.2f} | {ms} |"
         )

@@ -1,0 +1,73 @@
+"""The paper's Table 1 on this machine: every (domain, method) quick pipeline over several seeds.
+
+    python benchmarks/table1.py --seeds 0 1 2 [--only four_rooms_nav ...]
+
+Each run trains its pipeline's `train.updates` in `checkpoints/table1/<pipeline>-s<seed>/` and is
+scored by the common protocol (`secli eval`); then `secli report` over all of them writes
+`benchmarks/results/table1.{md,json}`.  Resumable: a run whose last update is already evaluated
+is skipped, a partly trained one resumes from its latest checkpoint.  It takes hours on 2 cores
+(the QR Skillset Empowerment runs dominate: about 1.3 s per update).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from secli import report
+from secli.config import load_pipeline
+from secli.jsonl import read_records
+from secli.stages import CHECKPOINTS, EVALS, evaluate_run, train
+
+ROOT = Path(__file__).parents[1]
+# (pipeline, --set overrides): the methods of the paper's Table 1 plus the eq. 7 ablation.
+RUNS = [
+    (f"{prefix}{domain}_quick.yaml", overrides)
+    for domain, baseline in [
+        ("four_rooms_nav", "gcrl"),
+        ("four_rooms_pnp", "gcrl"),
+        ("qr_nav", "rig"),
+        ("qr_pnp", "rig"),
+    ]
+    for prefix, overrides in [
+        ("", []),
+        ("", ["method.posterior=current"]),
+        ("vic_", []),
+        (f"{baseline}_", []),
+    ]
+]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--only", nargs="+", help="domains to run (default: all)")
+    ap.add_argument("--root", type=Path, default=ROOT / "checkpoints" / "table1")
+    ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "table1")
+    args = ap.parse_args()
+    done = []
+    for pipeline, overrides in RUNS:
+        for seed in args.seeds:
+            cfg = load_pipeline(ROOT / "pipelines" / pipeline, [*overrides, f"seed={seed}"])
+            if args.only and cfg.env.id not in args.only:
+                continue
+            tag = "-current" if overrides else ""
+            run_dir = args.root / f"{Path(pipeline).stem}{tag}-s{seed}"
+            evaluated = {r["update"] for r in read_records(run_dir / EVALS)}
+            if cfg.train.updates not in evaluated:
+                resume = (run_dir / CHECKPOINTS).is_dir()
+                train(cfg, run_dir, resume=resume, force=not resume)
+                record = evaluate_run(run_dir)
+                print(f"{run_dir.name}: {record['mi_nats']:.3f} nats", flush=True)
+            done.append(run_dir)
+    groups = report.aggregate(report.collect(done))
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.with_suffix(".md").write_text(report.to_markdown(groups), encoding="utf-8")
+    records = report.to_records(groups)
+    args.out.with_suffix(".json").write_text(json.dumps(records, indent=1) + "\n")
+    print(report.to_markdown(groups))
+
+
+if __name__ == "__main__":
+    main()
