@@ -187,10 +187,10 @@ def _plot(summary: dict[str, Any], path: Path) -> Path:
         x = [p["primitive_steps"] for p in agent["curve"]]
         for ax, key in zip(axes, ("success", "return"), strict=True):
             y = [np.nan if p[key] is None else p[key] for p in agent["curve"]]
-            ax.plot(x, y, label=f"{name} (final {agent[key]:.2f})")
+            ax.plot(x, y, label=f"{name} (deterministic eval {agent[key]:.2f})")
     for ax, label in zip(axes, ("success rate", "episode return"), strict=True):
         ax.set_xlabel("primitive environment steps")
-        ax.set_ylabel(label)
+        ax.set_ylabel(f"{label} (training episodes)")
         ax.grid(alpha=0.3)
         ax.legend()
     fig.suptitle(
