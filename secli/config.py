@@ -65,7 +65,8 @@ def param(
     """Declare a config field: its default (or `REQUIRED`), a one-line doc and its constraints.
 
     `gt/ge/lt/le` bound a number, `choices` lists the allowed values and `pattern` is a regex a
-    string must fully match; on a tuple field they apply to each element.
+    string must fully match; on a tuple field they apply to each element, and on a number-or-
+    string field (`int | str`) each applies to the values of its kind.
     """
     rules = {"gt": gt, "ge": ge, "lt": lt, "le": le, "choices": choices, "pattern": pattern}
     return dataclasses.field(default=default, metadata={"doc": doc, **rules})
@@ -249,6 +250,12 @@ class TrainConfig:
     checkpoint_every: int = param(100, "Save a checkpoint every this many updates.", ge=1)
     keep: int = param(3, "Number of most recent checkpoints kept.", ge=1)
     log_every: int = param(10, "Log metrics every this many updates.", ge=1)
+    devices: int | str = param(
+        1,
+        "Devices to shard the per-coordinate work over: a count, or auto (all).",
+        ge=1,
+        pattern="auto",
+    )
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -573,8 +580,10 @@ class _Validator:
                 f"{_did_you_mean(value, choices)}",
             )
         pattern = rules.get("pattern")
-        if pattern is not None and not re.fullmatch(pattern, value):
+        if pattern is not None and isinstance(value, str) and not re.fullmatch(pattern, value):
             raise self.fail(path, f"expected a string matching {pattern}, got {_show(value)}")
+        if isinstance(value, str):
+            return
         bounds = [(op, rules[op]) for op in _BOUNDS if rules.get(op) is not None]
         if not all(_BOUNDS[op][0](value, bound) for op, bound in bounds):
             kind = "an integer" if isinstance(value, int) else "a number"

@@ -68,15 +68,43 @@ class _Core(NamedTuple):
     init: Callable[[jax.Array], Any]
     step: Callable[[Any, jax.Array, int], tuple[Any, dict[str, jax.Array]]]
     finite: Callable[[Any], jax.Array]
+    placement: Any  # where the state lives: one device, or replicated over the mesh
+
+
+def resolve_devices(setting: int | str, method_id: str) -> list[Any]:
+    """The devices `train.devices` names (`auto`: all; N: the first N); `UserError` if too many
+    or if the method cannot shard."""
+    from secli.algos import SHARDED
+
+    available = jax.devices()
+    count = len(available) if setting == "auto" else setting
+    if count > len(available):
+        raise UserError(
+            f"train.devices: {count} requested, {len(available)} available"
+            f" ({available[0].platform}); use auto or at most {len(available)}"
+        )
+    if count > 1 and method_id not in SHARDED:
+        raise UserError(
+            f"train.devices: {method_id} runs on one device; only {', '.join(SHARDED)} shards"
+            " its work (set train.devices=1)"
+        )
+    return available[:count]
 
 
 @functools.lru_cache(maxsize=4)
-def _core(env_cfg: Any, method_cfg: Any) -> _Core:
-    """Build (once per process and config: compiled code is reused by later stages) the core."""
+def _core(env_cfg: Any, method_cfg: Any, devices: int = 1) -> _Core:
+    """Build (once per process and config: compiled code is reused by later stages) the core,
+    its per-coordinate work sharded over the first `devices` devices."""
+    from jax.sharding import NamedSharding, PartitionSpec
+
     from secli.algos import make_algorithm
 
     env = env_cfg.make()
-    algo = make_algorithm(env, env.default_params, method_cfg)
+    mesh = (
+        jax.make_mesh((devices,), ("p",), devices=jax.devices()[:devices]) if devices > 1 else None
+    )
+    algo = make_algorithm(env, env.default_params, method_cfg, mesh)
+    placement = NamedSharding(mesh, PartitionSpec()) if mesh else jax.devices()[0]
 
     def step(state: Any, base_key: jax.Array, update: jax.Array) -> tuple[Any, dict]:
         return algo.update(state, jax.random.fold_in(base_key, update))
@@ -86,7 +114,15 @@ def _core(env_cfg: Any, method_cfg: Any) -> _Core:
         checks = [jnp.all(jnp.isfinite(x)) for x in leaves if jnp.issubdtype(x.dtype, jnp.inexact)]
         return jnp.all(jnp.stack(checks)) if checks else jnp.array(True)
 
-    return _Core(env, env.default_params, algo, jax.jit(algo.init), jax.jit(step), jax.jit(finite))
+    return _Core(
+        env,
+        env.default_params,
+        algo,
+        jax.jit(algo.init),
+        jax.jit(step),
+        jax.jit(finite),
+        placement,
+    )
 
 
 def default_run_dir(cfg: PipelineConfig) -> Path:
@@ -131,27 +167,29 @@ def train(
     run_dir = Path(run_dir)
     if resume and force:
         raise UserError("--resume and --force exclude each other: continue the run or replace it")
+    devices = resolve_devices(cfg.train.devices, cfg.method.id)
     _claim_run_dir(cfg, run_dir, resume, force)
-    core = _core(cfg.env, cfg.method)
+    core = _core(cfg.env, cfg.method, len(devices))
     total = cfg.train.updates
     with Checkpoints(run_dir / CHECKPOINTS, keep=cfg.train.keep) as ckpt:
         if ckpt.latest() is None:
             base_key = jax.random.PRNGKey(cfg.seed)
-            # Committed to a device, as a restored state is, so both use one compiled update.
-            state = jax.device_put(core.init(base_key), jax.devices()[0])
+            # Placed as a restored state is, so both use one compiled update.
+            state = jax.device_put(core.init(base_key), core.placement)
             start, wall = 0, 0.0
             ckpt.save(0, state, _meta(0, base_key, 0.0))
         else:
             abstract = jax.eval_shape(core.init, jax.random.PRNGKey(cfg.seed))
             state, meta = ckpt.restore(abstract)
+            state = jax.device_put(state, core.placement)
             start, wall = int(meta["update"]), float(meta["wall_s"])
             base_key = jnp.asarray(meta["key"], jnp.uint32)
         _truncate_metrics(run_dir / METRICS, start)
         if start >= total:
             console.print(f"{run_dir}: already trained to update {start} (train.updates = {total})")
             return TrainResult(run_dir, start, total, 0, wall)
-        devices = ", ".join(str(d) for d in jax.devices())
-        console.print(f"devices: {devices}   |π| = {core.algo.num_params} parameters")
+        names = ", ".join(str(d) for d in devices)
+        console.print(f"devices: {names}   |π| = {core.algo.num_params} parameters")
         console.print(f"training {cfg.name}: updates {start} -> {total}   run dir: {run_dir}")
         wall = _loop(cfg, core, ckpt, state, base_key, start, wall, run_dir, console)
     return TrainResult(run_dir, total, total, total - start, wall)

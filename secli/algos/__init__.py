@@ -19,7 +19,15 @@ _ALGORITHMS: dict[str, tuple[str, str]] = {
 }
 
 
-def make_algorithm(env: Any, env_params: Any, hp: Any) -> Any:
-    """The algorithm of method config `hp` (its `id` picks the class) for one environment."""
+SHARDED = ("skillset_empowerment",)
+"""Methods that take a device `mesh` and shard their per-coordinate work over it."""
+
+
+def make_algorithm(env: Any, env_params: Any, hp: Any, mesh: Any = None) -> Any:
+    """The algorithm of method config `hp` (its `id` picks the class) for one environment.
+
+    `mesh` (a 1-D `jax.sharding.Mesh` with axis "p") is passed to the methods in `SHARDED`.
+    """
     module, name = _ALGORITHMS[hp.id]
-    return getattr(importlib.import_module(module), name)(env, env_params, hp)
+    cls = getattr(importlib.import_module(module), name)
+    return cls(env, env_params, hp, mesh) if hp.id in SHARDED else cls(env, env_params, hp)

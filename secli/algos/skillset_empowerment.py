@@ -28,6 +28,11 @@ One update (`update`, one jitted function, no host sync):
 6. Actors.  f_λ ascends Σ_i Q_i(f_λ(s0, φ̄)[i]) (eq. 18): its gradient is the vector-Jacobian
    product of f_λ with the critics' slopes dQ_i/dπ_i.  f_μ ascends Q_ρ(f_μ(s0)) (eq. 20).
 
+Devices: with a mesh (`train.devices`), the per-coordinate work — the 2|π| candidate rollouts,
+their posteriors and targets — is split over the devices by `jax.shard_map` (|π| padded to a
+multiple of the device count; the padding is dropped before the critics); the state and the rest
+of the update stay replicated, so checkpoints do not depend on the device count.
+
 H(Z) = d·(φ + log 2) enters the φ reward; for the π critics it is a constant.  With unit skills
 shared across candidates the estimate is E[log N(u | s_n)] + d·log 2 (see `secli.posterior`).
 """
@@ -40,6 +45,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from secli import posterior as post
 from secli.evaluate import sample_skillset
@@ -76,8 +82,10 @@ class SkillsetEmpowerment:
     same fields); nothing here reads files or YAML.
     """
 
-    def __init__(self, env: Any, env_params: Any, hp: Any) -> None:
-        self.env, self.env_params, self.hp = env, env_params, hp
+    def __init__(self, env: Any, env_params: Any, hp: Any, mesh: Mesh | None = None) -> None:
+        """`mesh`: a 1-D `jax.make_mesh` mesh (axis "p", explicit axis type) to shard the
+        per-coordinate work over, or None."""
+        self.env, self.env_params, self.hp, self.mesh = env, env_params, hp, mesh
         self.horizon = int(env_params.horizon)
         d, obs = hp.skill_dim, env.observation_size
         self.policy_spec = MLPSpec((obs + d, *hp.policy_hidden, env.action_size), "tanh")
@@ -232,20 +240,24 @@ class SkillsetEmpowerment:
     def update(self, state: SEState, key: jax.Array) -> tuple[SEState, dict[str, jax.Array]]:
         """One Skillset Empowerment update (jit it).  Returns the new state and scalar metrics."""
         hp, env = self.hp, self.env
-        p, batch, d = self.num_params, hp.batch, hp.skill_dim
+        batch, d = hp.batch, hp.skill_dim
         norm = state.norm
         phi = self._phi(state.mu, norm)
         pi = self._pi(state.lam, norm, phi)
         noise = sample_noise(key, batch, d, self.horizon, env.action_size)
         u = noise.u
 
-        # π candidates: (i, +σ_p) for every i, then (i, -σ_p), then the greedy skillset.
-        index = jnp.concatenate([jnp.arange(p), jnp.arange(p), jnp.zeros(1, jnp.int32)])
-        delta = jnp.concatenate(
-            [jnp.full(p, hp.perturb_std), jnp.full(p, -hp.perturb_std), jnp.zeros(1)]
-        )
+        # The greedy skillset.
         z = jnp.exp(phi) * u
-        obs_pi = self._candidate_rollouts(pi, norm, index, delta, z, noise)
+        obs_greedy, _ = rollout(
+            env,
+            self.env_params,
+            lambda o: self.policy_mean(pi, norm, o, z[None]),
+            noise,
+            hp.sigma0,
+            1,
+        )
+        x_greedy = norm(obs_greedy[0])  # [B, obs]
 
         # φ candidates: (φ̄ ± σ_φ, f_λ(s0, φ̄ ± σ_φ)).
         phis = phi + hp.phi_perturb_std * jnp.array([1.0, -1.0])
@@ -256,33 +268,26 @@ class SkillsetEmpowerment:
             return jax.vmap(lambda w, o, zz: self.policy_mean(w, norm, o, zz))(pis, obs, z_phi)
 
         obs_phi, _ = rollout(env, self.env_params, phi_actions, noise, hp.sigma0, 2)
+        x_phi = norm(obs_phi)  # [2, B, obs]
 
         # Base posterior: score the greedy rollouts before training on them (a held-out
         # training-time bound), then `posterior_steps` maximum-likelihood steps.
-        x_pi = norm(obs_pi)  # [2p+1, B, obs]
-        x_phi = norm(obs_phi)  # [2, B, obs]
-        mi_greedy = post.mi_estimate(self.post_spec, state.psi, x_pi[-1], u)
+        mi_greedy = post.mi_estimate(self.post_spec, state.psi, x_greedy, u)
         psi, psi_opt = post.train_steps(
             self.post_spec,
             self.post_opt,
             state.psi,
             state.psi_opt,
-            x_pi[-1],
+            x_greedy,
             u,
             hp.posterior_steps,
         )
+        # π candidates (i, ±σ_p) for every coordinate i, and their targets (eq. 17).
+        targets = self._coordinate_targets(pi, norm, psi, z, noise)  # [p, 2]
         if hp.posterior == "candidate":
-            pair = jnp.stack([x_pi[:p], x_pi[p : 2 * p]], 1)  # [p, 2, B, obs]
-            targets = jax.vmap(self._candidate_scores, (None, 0, None))(psi, pair, u)
             targets_phi = self._candidate_scores(psi, x_phi, u)
         else:
-
-            def score(x):  # [B, obs] -> Ĩ under the one current posterior
-                return post.mi_estimate(self.post_spec, psi, x, u)
-
-            scores = jax.vmap(score)(x_pi[: 2 * p])
-            targets = jnp.stack([scores[:p], scores[p:]], 1)
-            targets_phi = jax.vmap(score)(x_phi)
+            targets_phi = jax.vmap(lambda x: post.mi_estimate(self.post_spec, psi, x, u))(x_phi)
 
         critic, critic_loss = self._fit_critic(state.critic, targets)
         critic_phi, critic_phi_loss = self._fit_critic(
@@ -320,6 +325,41 @@ class SkillsetEmpowerment:
             "phi_slope": slope_phi,
         }
         return new_state, metrics
+
+    def _coordinate_targets(self, pi, norm, psi, z, noise) -> jax.Array:
+        """The MI targets [p, 2] of the antithetic pairs (π̄ + σ_p·e_i, π̄ - σ_p·e_i), i < p.
+
+        With a mesh of D devices the coordinates are padded to a multiple of D (the padding
+        repeats coordinate 0 and is dropped before the critics see it) and split over the
+        devices with `jax.shard_map`; everything else in the update runs replicated.
+        """
+        p = self.num_params
+        if self.mesh is None or self.mesh.size == 1:
+            return self._pair_targets(jnp.arange(p), pi, norm, psi, z, noise)
+        padded = jnp.arange(-(-p // self.mesh.size) * self.mesh.size)
+        padded = jax.reshard(
+            jnp.where(padded < p, padded, 0), NamedSharding(self.mesh, PartitionSpec("p"))
+        )
+        sharded = jax.shard_map(
+            self._pair_targets,
+            mesh=self.mesh,
+            in_specs=(PartitionSpec("p"), *[PartitionSpec()] * 5),
+            out_specs=PartitionSpec("p"),
+            check_vma=False,
+        )
+        targets = sharded(padded, pi, norm, psi, z, noise)
+        return jax.reshard(targets, NamedSharding(self.mesh, PartitionSpec()))[:p]
+
+    def _pair_targets(self, coords, pi, norm, psi, z, noise) -> jax.Array:
+        """Targets [k, 2] of the pairs of coordinates `coords` [k] (see `_coordinate_targets`)."""
+        hp, u, k = self.hp, noise.u, coords.shape[0]
+        index = jnp.concatenate([coords, coords])
+        delta = jnp.concatenate([jnp.full(k, hp.perturb_std), jnp.full(k, -hp.perturb_std)])
+        x = norm(self._candidate_rollouts(pi, norm, index, delta, z, noise))  # [2k, B, obs]
+        pair = jnp.stack([x[:k], x[k:]], 1)  # [k, 2, B, obs]
+        if hp.posterior == "candidate":
+            return jax.vmap(self._candidate_scores, (None, 0, None))(psi, pair, u)
+        return jax.vmap(jax.vmap(lambda x: post.mi_estimate(self.post_spec, psi, x, u)))(pair)
 
     def _candidate_rollouts(self, pi, norm, index, delta, z, noise) -> jax.Array:
         """s_n [C, B, obs] of the C one-coordinate perturbations (index [C], delta [C]) of π.

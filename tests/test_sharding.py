@@ -1,0 +1,107 @@
+"""Sharding the per-coordinate work over devices (2 forced CPU devices, in a subprocess)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+ROOT = Path(__file__).parents[1]
+
+
+def _run_on_two_devices(code: str) -> str:
+    """Run `code` in a fresh interpreter that sees 2 CPU devices; returns its stdout."""
+    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
+    result = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=ROOT,
+        env=env,
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    return result.stdout
+
+
+def test_sharded_update_equals_unsharded_with_padding() -> None:
+    out = _run_on_two_devices(
+        """
+        import jax, numpy as np
+        from jax.sharding import NamedSharding, PartitionSpec
+        from secli.algos.skillset_empowerment import SkillsetEmpowerment
+        from secli.config import load_pipeline
+
+        assert len(jax.devices()) == 2
+        mesh = jax.make_mesh((2,), ("p",))
+        for mode in ("candidate", "current"):
+            cfg = load_pipeline(
+                "pipelines/four_rooms_nav_smoke.yaml",
+                ["method.policy_hidden=[7]", f"method.posterior={mode}"],
+            )
+            env = cfg.env.make()
+            plain = SkillsetEmpowerment(env, env.default_params, cfg.method)
+            sharded = SkillsetEmpowerment(env, env.default_params, cfg.method, mesh)
+            assert plain.num_params % 2 == 1  # 51: one padded coordinate
+            state = jax.jit(plain.init)(jax.random.PRNGKey(0))
+            a, ma = jax.jit(plain.update)(state, jax.random.PRNGKey(1))
+            replicated = jax.device_put(state, NamedSharding(mesh, PartitionSpec()))
+            b, mb = jax.jit(sharded.update)(replicated, jax.random.PRNGKey(1))
+            for x, y in zip(jax.tree.leaves((a, ma)), jax.tree.leaves((b, mb))):
+                np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-5, atol=1e-6)
+            assert a.critic.params.shape[0] == plain.num_params  # the padding never reaches them
+            print(mode, "ok")
+        """
+    )
+    assert out.split() == ["candidate", "ok", "current", "ok"]
+
+
+def test_checkpoints_cross_restore_between_device_counts(tmp_path: Path) -> None:
+    out = _run_on_two_devices(
+        f"""
+        import json
+        import numpy as np
+        from rich.console import Console
+        from secli.config import load_pipeline
+        from secli.stages import train
+
+        def run(name, *legs):
+            for leg, (updates, devices) in enumerate(legs):
+                cfg = load_pipeline(
+                    "pipelines/four_rooms_nav_smoke.yaml",
+                    [f"train.updates={{updates}}", f"train.devices={{devices}}",
+                     "train.checkpoint_every=2", "train.log_every=1"],
+                )
+                train(cfg, "{tmp_path}/" + name, resume=leg > 0, console=Console(quiet=True))
+            lines = open("{tmp_path}/" + name + "/metrics.jsonl").read().splitlines()
+            return [json.loads(line)["mi_train"] for line in lines]
+
+        reference = run("one", (6, "1"))
+        for legs in [((4, "2"), (6, "1")), ((4, "1"), (6, "auto"))]:
+            np.testing.assert_allclose(run("x".join(d for _, d in legs), *legs), reference,
+                                       rtol=1e-4, atol=1e-5)
+        print("ok")
+        """
+    )
+    assert out.strip() == "ok"
+
+
+def test_device_errors() -> None:
+    out = _run_on_two_devices(
+        """
+        from secli.errors import UserError
+        from secli.stages import resolve_devices
+
+        assert len(resolve_devices("auto", "skillset_empowerment")) == 2
+        for setting, method in [(3, "skillset_empowerment"), (2, "vic")]:
+            try:
+                resolve_devices(setting, method)
+            except UserError as e:
+                print(e)
+        """
+    )
+    lines = out.splitlines()
+    assert lines[0] == "train.devices: 3 requested, 2 available (cpu); use auto or at most 2"
+    assert lines[1].startswith("train.devices: vic runs on one device")
