@@ -1,5 +1,8 @@
 """Update throughput of Skillset Empowerment at several policy sizes |π|, against matmul speed.
 
+(`secli bench` times any pipeline at size factors and device counts; this script keeps the
+README's table: explicit widths and both posterior modes, with the same FLOP count.)
+
     python benchmarks/throughput.py --out benchmarks/results/throughput.json
 
 For each policy hidden width (four_rooms_nav, B = 64 by default) it reports the compile time of
@@ -22,47 +25,10 @@ import statistics
 import time
 
 import jax
-import jax.numpy as jnp
 
 from secli.algos.skillset_empowerment import SkillsetEmpowerment
+from secli.bench import matmul_flops_per_s, update_flops
 from secli.config import load_pipeline
-
-
-def matmul_flops_per_s(n: int = 1024, repeats: int = 10) -> float:
-    """Dense float32 [n, n] @ [n, n] throughput, FLOP/s (median of `repeats`)."""
-    a = jax.random.normal(jax.random.PRNGKey(0), (n, n), jnp.float32)
-    f = jax.jit(jnp.dot)
-    f(a, a).block_until_ready()
-    times = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        f(a, a).block_until_ready()
-        times.append(time.perf_counter() - t)
-    return 2 * n**3 / statistics.median(times)
-
-
-def _macs(spec) -> int:
-    return sum(i * o for i, o in zip(spec.sizes[:-1], spec.sizes[1:], strict=True))
-
-
-def update_flops(algo: SkillsetEmpowerment) -> float:
-    """Matrix-multiply FLOPs (2 per multiply-add) of one update, from the network shapes.
-
-    Counts the policy forward passes of every rollout step, the base posterior's scoring and
-    training (a backward pass costs two forward passes), and the candidates' scoring and head
-    refits; the actors, critics and environment are left out (each under 1 % here).
-    """
-    hp, p, n = algo.hp, algo.num_params, algo.horizon
-    batch, post_macs = hp.batch, _macs(algo.post_spec)
-    rollouts = n * (2 * p + 3) * batch * _macs(algo.policy_spec)
-    base = (1 + 3 * hp.posterior_steps) * batch * post_macs
-    candidates = (2 * p + 2) * batch * post_macs
-    if hp.posterior == "candidate" and hp.candidate_fit == "head":
-        head_macs = algo.post_spec.sizes[-2] * algo.post_spec.sizes[-1]
-        candidates += (2 * p + 2) * batch * head_macs * (1 + 3 * hp.candidate_steps)
-    elif hp.posterior == "candidate":
-        candidates *= 1 + 3 * hp.candidate_steps
-    return 2.0 * (rollouts + base + candidates)
 
 
 def time_update(pipeline: str, overrides: list[str], repeats: int) -> dict:

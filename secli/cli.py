@@ -449,6 +449,61 @@ def _print_eval(r: dict[str, Any]) -> None:
     typer.echo("\n".join(lines))
 
 
+@command
+def bench(
+    pipeline: PipelineArg,
+    overrides: SetOpt = None,
+    sizes: Annotated[
+        list[int] | None,
+        typer.Option(
+            "--sizes",
+            min=1,
+            help="Policy size factors k (hidden widths x k); repeat the option. [default: 1 2 4]",
+            show_default=False,
+        ),
+    ] = None,
+    devices: Annotated[
+        list[int] | None,
+        typer.Option(
+            "--devices",
+            min=1,
+            help="Device counts to time; repeat the option. [default: 1 .. all devices]",
+            show_default=False,
+        ),
+    ] = None,
+    repeats: Annotated[int, typer.Option(min=1, help="Timed updates per setting.")] = 5,
+    json_file: Annotated[
+        Path | None,
+        typer.Option(
+            "--json", metavar="FILE", help="Also write the result as JSON.", show_default=False
+        ),
+    ] = None,
+) -> None:
+    """Time one training update at several policy sizes and device counts.
+
+    Prints the compile time, the median ms per update of --repeats updates,
+    the time and |π| ratios against the smallest size, and (Skillset
+    Empowerment) the update's FLOP/s against this machine's measured
+    float32 matmul throughput.  Run it alone on the machine.
+
+    Example: secli bench pipelines/four_rooms_nav_quick.yaml --sizes 1 --sizes 4
+    """
+    import json
+
+    import jax
+
+    from secli.bench import bench as run_bench
+    from secli.bench import to_markdown
+
+    counts = devices or list(range(1, len(jax.devices()) + 1))
+    result = run_bench(
+        str(pipeline), overrides or [], sizes or [1, 2, 4], counts, repeats, log=lambda r: None
+    )
+    typer.echo(to_markdown(result))
+    if json_file is not None:
+        json_file.write_text(json.dumps(result, indent=1) + "\n", encoding="utf-8")
+
+
 def _print_figures(paths: list[Path]) -> None:
     typer.echo("\n".join(str(p) for p in paths))
 

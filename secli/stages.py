@@ -92,7 +92,7 @@ def resolve_devices(setting: int | str, method_id: str) -> list[Any]:
 
 
 @functools.lru_cache(maxsize=4)
-def _core(env_cfg: Any, method_cfg: Any, devices: int = 1) -> _Core:
+def build_core(env_cfg: Any, method_cfg: Any, devices: int = 1) -> _Core:
     """Build (once per process and config: compiled code is reused by later stages) the core,
     its per-coordinate work sharded over the first `devices` devices."""
     from jax.sharding import NamedSharding, PartitionSpec
@@ -169,7 +169,7 @@ def train(
         raise UserError("--resume and --force exclude each other: continue the run or replace it")
     devices = resolve_devices(cfg.train.devices, cfg.method.id)
     _claim_run_dir(cfg, run_dir, resume, force)
-    core = _core(cfg.env, cfg.method, len(devices))
+    core = build_core(cfg.env, cfg.method, len(devices))
     total = cfg.train.updates
     with Checkpoints(run_dir / CHECKPOINTS, keep=cfg.train.keep) as ckpt:
         if ckpt.latest() is None:
@@ -410,7 +410,7 @@ def load_skillset(target: str | Path, step: int | None = None) -> Skillset:
     ckpt_dir = run_dir / CHECKPOINTS
     if not ckpt_dir.is_dir():
         raise UserError(f"{run_dir}: no checkpoint ({ckpt_dir} is missing); train the run first")
-    core = _core(cfg.env, cfg.method)
+    core = build_core(cfg.env, cfg.method)
     abstract = jax.eval_shape(core.init, jax.random.PRNGKey(cfg.seed))
     with Checkpoints(ckpt_dir) as ckpt:
         step = ckpt.latest() if step is None else step

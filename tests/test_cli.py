@@ -78,7 +78,9 @@ def test_validate_errors_are_one_line_with_exit_code_2(
     assert "Traceback" not in result.output
 
 
-@pytest.mark.parametrize("command", ["envs", "validate", "visualize", "hier-policy", "report"])
+@pytest.mark.parametrize(
+    "command", ["envs", "validate", "visualize", "hier-policy", "bench", "report"]
+)
 def test_every_command_help_has_an_example(command: str) -> None:
     result = runner.invoke(app, [command, "--help"])
     assert result.exit_code == 0

@@ -105,3 +105,23 @@ def test_device_errors() -> None:
     lines = out.splitlines()
     assert lines[0] == "train.devices: 3 requested, 2 available (cpu); use auto or at most 2"
     assert lines[1].startswith("train.devices: vic runs on one device")
+
+
+def test_bench_times_sizes_and_device_counts(tmp_path: Path) -> None:
+    out = _run_on_two_devices(
+        f"""
+        import json
+        from typer.testing import CliRunner
+        from secli.cli import app
+
+        args = ["bench", "pipelines/four_rooms_nav_smoke.yaml", "--sizes", "1", "--sizes", "2",
+                "--repeats", "2", "--json", "{tmp_path}/b.json"]
+        result = CliRunner().invoke(app, args)
+        assert result.exit_code == 0, result.output
+        rows = json.load(open("{tmp_path}/b.json"))["rows"]
+        print(sorted((r["size_factor"], r["devices"]) for r in rows))
+        print(all(r["ms_per_update"] > 0 and r["flops_per_s"] > 0 for r in rows))
+        print([round(r["params_ratio"], 2) for r in rows if r["devices"] == 1])
+        """
+    )
+    assert out.splitlines() == ["[(1, 1), (1, 2), (2, 1), (2, 2)]", "True", "[1.0, 1.97]"]

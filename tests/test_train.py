@@ -1,7 +1,7 @@
 """`secli train` / `secli run` and the checkpoints: run directory, resume, refusals, NaN, Ctrl-C.
 
 All runs use the smoke pipeline (20 updates, a checkpoint every 5, a log line every 2); the
-compiled update is shared by every run in the process (`secli.stages._core`).
+compiled update is shared by every run in the process (`secli.stages.build_core`).
 """
 
 from __future__ import annotations
@@ -48,13 +48,13 @@ def _steps(run_dir: Path) -> list[int]:
 
 def _patch_step(monkeypatch: pytest.MonkeyPatch, wrap) -> None:
     """Make every run's update go through `wrap(step, state, key, update)`."""
-    real = stages._core
+    real = stages.build_core
 
-    def core(env_cfg, method_cfg):
-        c = real(env_cfg, method_cfg)
+    def core(env_cfg, method_cfg, devices=1):
+        c = real(env_cfg, method_cfg, devices)
         return c._replace(step=lambda s, k, u: wrap(c.step, s, k, u))
 
-    monkeypatch.setattr(stages, "_core", core)
+    monkeypatch.setattr(stages, "build_core", core)
 
 
 @pytest.fixture(scope="module")
@@ -85,7 +85,7 @@ def test_train_prints_devices_and_policy_size(tmp_path: Path) -> None:
 
 def test_checkpoint_round_trip(tmp_path: Path) -> None:
     cfg = load_pipeline(SMOKE)
-    core = stages._core(cfg.env, cfg.method)
+    core = stages.build_core(cfg.env, cfg.method)
     state = core.init(jax.random.PRNGKey(3))
     later = jax.tree.map(lambda x: x + 1, state)
     with Checkpoints(tmp_path / "ck", keep=2) as ckpt:

@@ -1,0 +1,151 @@
+"""`secli bench`: time one update of a pipeline at several policy sizes and device counts.
+
+For each size factor k (every policy hidden width times k, so |π| grows about k-fold for one
+hidden layer) and each device count D, it compiles the jitted update (compile time reported
+apart), runs one warm-up and times the median of `repeats` updates.  For Skillset Empowerment
+it also counts the update's matrix-multiply FLOPs from the network shapes (`update_flops`; XLA's
+`cost_analysis` counts a loop body once, not once per iteration, so it undercounts the n-step
+rollouts) and reports the achieved FLOP/s against this machine's dense float32 `jnp.dot`
+throughput measured in the same run.  Run it alone: other work on the machine skews the times.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import statistics
+import time
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+
+from secli.config import PipelineConfig, load_pipeline
+
+
+def matmul_flops_per_s(n: int = 1024, repeats: int = 10) -> float:
+    """Dense float32 [n, n] @ [n, n] throughput, FLOP/s (median of `repeats`)."""
+    a = jax.random.normal(jax.random.PRNGKey(0), (n, n), jnp.float32)
+    f = jax.jit(jnp.dot)
+    f(a, a).block_until_ready()
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        f(a, a).block_until_ready()
+        times.append(time.perf_counter() - t)
+    return 2 * n**3 / statistics.median(times)
+
+
+def _macs(spec: Any) -> int:
+    return sum(i * o for i, o in zip(spec.sizes[:-1], spec.sizes[1:], strict=True))
+
+
+def update_flops(algo: Any) -> float:
+    """Matrix-multiply FLOPs (2 per multiply-add) of one Skillset Empowerment update.
+
+    Counts the policy forward passes of every rollout step ((2|π| + 3)·B skills: the antithetic
+    pairs, the greedy skillset and the φ pair), the base posterior's scoring and training (a
+    backward pass costs two forward passes), and the candidates' scoring and refits; the actors,
+    critics and environment are left out (each under 1 % on four_rooms_nav).
+    """
+    hp, p, n = algo.hp, algo.num_params, algo.horizon
+    batch, post_macs = hp.batch, _macs(algo.post_spec)
+    rollouts = n * (2 * p + 3) * batch * _macs(algo.policy_spec)
+    base = (1 + 3 * hp.posterior_steps) * batch * post_macs
+    candidates = (2 * p + 2) * batch * post_macs
+    if hp.posterior == "candidate" and hp.candidate_fit == "head":
+        head_macs = algo.post_spec.sizes[-2] * algo.post_spec.sizes[-1]
+        candidates += (2 * p + 2) * batch * head_macs * (1 + 3 * hp.candidate_steps)
+    elif hp.posterior == "candidate":
+        candidates *= 1 + 3 * hp.candidate_steps
+    return 2.0 * (rollouts + base + candidates)
+
+
+def time_update(cfg: PipelineConfig, devices: int, repeats: int) -> dict[str, Any]:
+    """Compile and time one update of `cfg` on `devices` devices (see the module docstring)."""
+    from secli.stages import build_core, resolve_devices
+
+    core = build_core(cfg.env, cfg.method, len(resolve_devices(devices, cfg.method.id)))
+    state = jax.device_put(core.init(jax.random.PRNGKey(0)), core.placement)
+    key = jax.random.PRNGKey(1)
+    t = time.perf_counter()
+    compiled = core.step.lower(state, key, 0).compile()
+    compile_s = time.perf_counter() - t
+    state, _ = compiled(state, key, 0)
+    jax.block_until_ready(state)
+    times = []
+    for i in range(repeats):
+        t = time.perf_counter()
+        state, _ = compiled(state, key, i + 1)
+        jax.block_until_ready(state)
+        times.append(time.perf_counter() - t)
+    sec = statistics.median(times)
+    row = {
+        "num_params": core.algo.num_params,
+        "policy_hidden": list(cfg.method.policy_hidden),
+        "devices": devices,
+        "compile_s": compile_s,
+        "ms_per_update": 1000 * sec,
+    }
+    if cfg.method.id == "skillset_empowerment":
+        flops = update_flops(core.algo)
+        skills = (2 * core.algo.num_params + 3) * cfg.method.batch
+        row.update(rollouts_per_s=skills / sec, flops_per_update=flops, flops_per_s=flops / sec)
+    return row
+
+
+def bench(
+    pipeline: str,
+    overrides: list[str],
+    sizes: list[int],
+    devices: list[int],
+    repeats: int = 5,
+    log: Any = print,
+) -> dict[str, Any]:
+    """Time `pipeline` at every (size factor, device count); returns the JSON-able result."""
+    base = load_pipeline(pipeline, overrides)
+    peak = matmul_flops_per_s()
+    rows = []
+    for k in sizes:
+        hidden = "[" + ", ".join(str(k * h) for h in base.method.policy_hidden) + "]"
+        cfg = load_pipeline(pipeline, [*overrides, f"method.policy_hidden={hidden}"])
+        for d in devices:
+            row = {"size_factor": k, **time_update(cfg, d, repeats)}
+            if "flops_per_s" in row:
+                row["fraction_of_matmul"] = row["flops_per_s"] / peak
+            rows.append(row)
+            log(row)
+    first = {r["devices"]: r for r in rows if r["size_factor"] == sizes[0]}
+    for r in rows:
+        same_devices = first[r["devices"]]
+        r["time_ratio"] = r["ms_per_update"] / same_devices["ms_per_update"]
+        r["params_ratio"] = r["num_params"] / same_devices["num_params"]
+    return {
+        "pipeline": pipeline,
+        "overrides": overrides,
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores",
+        "device_kind": jax.devices()[0].device_kind,
+        "jax": jax.__version__,
+        "matmul_flops_per_s": peak,
+        "rows": rows,
+    }
+
+
+def to_markdown(result: dict[str, Any]) -> str:
+    """The result as a markdown table (ratios against the smallest size on the same devices)."""
+    lines = [
+        f"{result['pipeline']} on {result['machine']} ({result['device_kind']}), jax"
+        f" {result['jax']}; matmul {result['matmul_flops_per_s'] / 1e9:.1f} GFLOP/s",
+        "",
+        "| \\|π\\| | devices | compile s | ms/update | × time | × \\|π\\| | GFLOP/s | of matmul |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for r in result["rows"]:
+        flops = f"{r['flops_per_s'] / 1e9:.1f}" if "flops_per_s" in r else "–"
+        frac = f"{100 * r['fraction_of_matmul']:.0f} %" if "fraction_of_matmul" in r else "–"
+        lines.append(
+            f"| {r['num_params']} | {r['devices']} | {r['compile_s']:.1f} |"
+            f" {r['ms_per_update']:.1f} | {r['time_ratio']:.2f} | {r['params_ratio']:.2f} |"
+            f" {flops} | {frac} |"
+        )
+    return "\n".join(lines) + "\n"
