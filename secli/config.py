@@ -20,6 +20,7 @@ import copy
 import dataclasses
 import difflib
 import functools
+import importlib.util
 import math
 import operator
 import re
@@ -328,6 +329,8 @@ class PipelineConfig:
         """(field, message) for each rule that ties sections together."""
         from secli.tasks import resolve_task, tasks_of
 
+        if self.env.id == "ant" and importlib.util.find_spec("brax") is None:
+            yield "env.id", "ant needs the optional brax extra: pip install -e '.[brax]'"
         if self.method.id == "rig" and self.env.id not in ("qr_nav", "qr_pnp"):
             yield (
                 "method.id",

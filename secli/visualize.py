@@ -221,6 +221,8 @@ def _bodies(
     """
     if env_id == "mountain_car":
         return [("car", "o", states[:, :2])]
+    if env_id == "ant":  # the paper's figure 16: does a skill move the torso or only the legs?
+        return [("torso", "o", states[:, :2])]
     if env_id.startswith("qr"):
         pts = [states[:, i : i + 2][:, ::-1] + 1.0 for i in range(0, states.shape[1], 2)]
         if rng is not None:
@@ -232,7 +234,10 @@ def _bodies(
 
 def _frame(ax: Axes, env_id: str, params: dict[str, Any]) -> None:
     """Draw the domain's walls (four rooms), grid (QR) or state box (mountain car); label axes."""
-    if env_id == "mountain_car":
+    if env_id == "ant":
+        ax.set(xlabel="torso x (m)", ylabel="torso y (m)", aspect="equal")
+        ax.grid(alpha=0.3)
+    elif env_id == "mountain_car":
         ax.add_patch(Rectangle((-1.2, -0.07), 1.8, 0.14, fill=False, color="k", lw=1))
         ax.set(xlim=(-1.25, 0.65), ylim=(-0.075, 0.075))
         ax.set(xlabel="position x (gym units, [-1.2, 0.6])", ylabel="velocity v (per physics step)")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import importlib.util
 
 import jax
 import jax.numpy as jnp
@@ -14,7 +15,8 @@ from secli.envs.four_rooms import FourRoomsPnPState
 from secli.envs.mountain_car import MountainCarState
 from secli.envs.qr import QRPnPState
 
-ENV_IDS = list_envs()
+# ant needs the optional brax extra (CI installs it); without it, its tests are not collected.
+ENV_IDS = [e for e in list_envs() if e != "ant" or importlib.util.find_spec("brax")]
 STOCHASTIC = ["four_rooms_nav", "four_rooms_pnp", "qr_nav", "qr_pnp"]
 KEY = jax.random.PRNGKey(0)
 START = {  # underlying start state of each domain
@@ -63,8 +65,11 @@ def test_metadata(env_id: str) -> None:
     assert env.id == env_id and "horizon" in defaults and isinstance(env.discrete_actions, bool)
     assert env.stochastic and env.description
     for name, rule in env.param_rules.items():
-        assert name in defaults and rule and set(rule) <= {"gt", "ge", "lt", "le"}
+        assert name in defaults and rule and set(rule) <= {"gt", "ge", "lt", "le", "choices"}
         value = defaults[name]
+        if "choices" in rule:
+            assert value in rule["choices"]
+            continue
         assert value > rule.get("gt", -np.inf) and value >= rule.get("ge", -np.inf)
         assert value < rule.get("lt", np.inf) and value <= rule.get("le", np.inf)
     assert make(env_id, horizon=7).horizon == 7
@@ -100,7 +105,8 @@ def test_vmap_jit_and_determinism(env_id: str) -> None:
     obs0, state0 = env.reset(KEY)
     obs1, _ = env.reset(jax.random.PRNGKey(1))
     np.testing.assert_array_equal(obs0, obs1)  # single start state
-    np.testing.assert_array_equal(env.underlying(state0), np.float32(START[env_id]))
+    if env_id in START:
+        np.testing.assert_array_equal(env.underlying(state0), np.float32(START[env_id]))
     keys = jax.random.split(KEY, n)
     actions = jax.random.uniform(KEY, (n, env.action_size), minval=-1.5, maxval=1.5)
     states = _batch(state0, n)

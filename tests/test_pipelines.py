@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
 
 import jax
@@ -13,6 +14,9 @@ from secli.algos.skillset_empowerment import SkillsetEmpowerment
 from secli.config import load_pipeline
 
 PIPELINES = sorted((Path(__file__).parents[1] / "pipelines").glob("*.yaml"))
+NEEDS_BRAX = pytest.mark.skipif(
+    importlib.util.find_spec("brax") is None, reason="the brax extra is not installed"
+)
 TINY = [
     "method.batch=4",
     "method.warm_start_samples=64",
@@ -21,7 +25,11 @@ TINY = [
 ]
 
 
-@pytest.mark.parametrize("path", PIPELINES, ids=lambda p: p.stem)
+@pytest.mark.parametrize(
+    "path",
+    [pytest.param(p, marks=NEEDS_BRAX) if p.stem.startswith("ant") else p for p in PIPELINES],
+    ids=lambda p: p.stem,
+)
 def test_pipeline_validates(path):
     assert load_pipeline(path).name == path.stem
 

@@ -18,6 +18,7 @@ _REGISTRY: dict[str, tuple[str, str]] = {
     "qr_nav": ("secli.envs.qr", "QRNav"),
     "qr_pnp": ("secli.envs.qr", "QRPnP"),
     "mountain_car": ("secli.envs.mountain_car", "MountainCar"),
+    "ant": ("secli.envs.ant", "Ant"),
 }
 
 
