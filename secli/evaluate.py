@@ -74,6 +74,31 @@ def sample_skillset(
     return Samples(noise.u, z, obs_n[0], state_n[0])
 
 
+def fit_posterior(
+    key: jax.Array, obs_n: jax.Array, u: jax.Array, s: EvalSettings, train: slice, val: slice
+) -> tuple[Any, jax.Array, Normalizer]:
+    """A fresh posterior fitted with early stopping to rollouts obs_n [N, o], u [N, d]: trained on
+    the `train` rows, validated on the `val` rows, inputs normalised by the train rows' mean and
+    std.  Returns (its MLPSpec, its parameters, the normaliser)."""
+    norm = Normalizer(obs_n[train].mean(0), jnp.maximum(obs_n[train].std(0), 1e-3))
+    x = norm(obs_n)
+    spec = post.posterior_spec(x.shape[1], u.shape[1], s.posterior_hidden)
+    fit = post.fit_early_stopping(
+        key,
+        spec,
+        x[train],
+        u[train],
+        x[val],
+        u[val],
+        learning_rate=s.learning_rate,
+        batch_size=s.batch_size,
+        max_steps=s.max_steps,
+        eval_every=s.eval_every,
+        patience=s.patience,
+    )
+    return spec, fit.psi, norm
+
+
 def held_out_mi(key: jax.Array, obs_n: jax.Array, u: jax.Array, s: EvalSettings) -> jax.Array:
     """Ĩ in nats on the test split of one sample set, with a fresh early-stopped posterior."""
     n = obs_n.shape[0]
@@ -81,24 +106,8 @@ def held_out_mi(key: jax.Array, obs_n: jax.Array, u: jax.Array, s: EvalSettings)
     obs_n, u = obs_n[perm], u[perm]
     n_train, n_val = int(n * s.train_fraction), int(n * s.val_fraction)
     tr, va, te = slice(0, n_train), slice(n_train, n_train + n_val), slice(n_train + n_val, n)
-    mean = obs_n[tr].mean(0)
-    norm = Normalizer(mean, jnp.maximum(obs_n[tr].std(0), 1e-3))
-    x = norm(obs_n)
-    spec = post.posterior_spec(x.shape[1], u.shape[1], s.posterior_hidden)
-    fit = post.fit_early_stopping(
-        key,
-        spec,
-        x[tr],
-        u[tr],
-        x[va],
-        u[va],
-        learning_rate=s.learning_rate,
-        batch_size=s.batch_size,
-        max_steps=s.max_steps,
-        eval_every=s.eval_every,
-        patience=s.patience,
-    )
-    return post.mi_estimate(spec, fit.psi, x[te], u[te])
+    spec, psi, norm = fit_posterior(key, obs_n, u, s, tr, va)
+    return post.mi_estimate(spec, psi, norm(obs_n[te]), u[te])
 
 
 class EvalResult(NamedTuple):

@@ -32,9 +32,9 @@ from matplotlib.patches import Rectangle
 from secli import posterior as post
 from secli.checkpoint import Checkpoints
 from secli.errors import UserError
-from secli.evaluate import EvalSettings
+from secli.evaluate import EvalSettings, fit_posterior
 from secli.jsonl import read_records
-from secli.skillset import Normalizer, rollout_trajectory, sample_noise
+from secli.skillset import rollout_trajectory, sample_noise
 from secli.stages import CHECKPOINTS, EVALS, METRICS, Skillset, load_skillset
 
 SKILLS, ROLLOUTS, POSTERIOR_SAMPLES = 4, 12, 5  # the paper's H(S_n|Z) and H(Z|S_n) figures
@@ -141,7 +141,11 @@ def _sampler(core: Any, hp: Any, num: int) -> Callable[..., dict[str, jax.Array]
             return algo.policy_mean(pi, state.norm, obs, z[None])
 
         obs, states = rollout_trajectory(env, env_params, mean_action, noise, hp.sigma0)
-        spec, psi, norm = _fit_posterior(k_fit, obs[-1, :num], u[:num], EvalSettings())
+        settings = EvalSettings()
+        n_train = int(num * settings.train_fraction)  # the rest validates: no test split here
+        spec, psi, norm = fit_posterior(
+            k_fit, obs[-1, :num], u[:num], settings, slice(0, n_train), slice(n_train, num)
+        )
         x = norm(obs[-1, num:].reshape(SKILLS, ROLLOUTS, -1)[:, :POSTERIOR_SAMPLES])
         mean, log_std = post.gaussian(spec, psi, x)
         post_u = mean + jnp.exp(log_std) * jax.random.normal(k_post, mean.shape)
@@ -156,32 +160,6 @@ def _sampler(core: Any, hp: Any, num: int) -> Callable[..., dict[str, jax.Array]
         }
 
     return compute
-
-
-def _fit_posterior(
-    key: jax.Array, obs_n: jax.Array, u: jax.Array, s: EvalSettings
-) -> tuple[Any, jax.Array, Normalizer]:
-    """A fresh early-stopped posterior on rollouts obs_n [N, o], u [N, d], as `held_out_mi` fits
-    it (the first `train_fraction` train, the rest validate): (spec, psi, normaliser)."""
-    n_train = int(obs_n.shape[0] * s.train_fraction)
-    tr, va = slice(0, n_train), slice(n_train, None)
-    norm = Normalizer(obs_n[tr].mean(0), jnp.maximum(obs_n[tr].std(0), 1e-3))
-    x = norm(obs_n)
-    spec = post.posterior_spec(x.shape[1], u.shape[1], s.posterior_hidden)
-    fit = post.fit_early_stopping(
-        key,
-        spec,
-        x[tr],
-        u[tr],
-        x[va],
-        u[va],
-        learning_rate=s.learning_rate,
-        batch_size=s.batch_size,
-        max_steps=s.max_steps,
-        eval_every=s.eval_every,
-        patience=s.patience,
-    )
-    return spec, fit.psi, norm
 
 
 # ------------------------------------------------------------------------------------- labels
