@@ -27,17 +27,22 @@ TINY_VAE = ["method.vae_samples=512", "method.vae_steps=300", "method.vae_hidden
 SMALL = ["method.batch=32", "method.normalizer_samples=256", "method.posterior_hidden=[32]"]
 
 
-def test_vic_raises_its_own_objective() -> None:
-    cfg = load_pipeline(VIC, SMALL)
+def _train_bound(pipeline: Path, overrides: list[str], updates: int = 600):
+    """(final state, mi_train of every update) of a short in-process training run."""
+    cfg = load_pipeline(pipeline, overrides)
     env = cfg.env.make()
     algo = make_algorithm(env, env.default_params, cfg.method)
     state = algo.init(jax.random.PRNGKey(0))
     update = jax.jit(algo.update)
     bound = []
-    for i in range(600):
+    for i in range(updates):
         state, metrics = update(state, jax.random.PRNGKey(i))
         bound.append(float(metrics["mi_train"]))
-    first, last = np.mean(bound[:20]), np.mean(bound[-50:])
+    return state, np.mean(bound[:20]), np.mean(bound[-50:])
+
+
+def test_vic_raises_its_own_objective() -> None:
+    state, first, last = _train_bound(VIC, SMALL)
     assert first < 0.0 < 1.0 < last, (first, last)  # no information at first (≈ -0.35 for d = 2)
     assert jnp_max_abs(state.policy.log_std - np.log(0.1)) < 1e-6  # std stays sigma0
 
@@ -84,16 +89,7 @@ def test_gcrl_goals_are_uniform_over_the_reachable_states() -> None:
 
 
 def test_gcrl_raises_its_own_objective() -> None:
-    cfg = load_pipeline(GCRL, SMALL[:2])
-    env = cfg.env.make()
-    algo = make_algorithm(env, env.default_params, cfg.method)
-    state = algo.init(jax.random.PRNGKey(0))
-    update = jax.jit(algo.update)
-    bound = []
-    for i in range(600):
-        state, metrics = update(state, jax.random.PRNGKey(i))
-        bound.append(float(metrics["mi_train"]))
-    first, last = np.mean(bound[:20]), np.mean(bound[-50:])
+    _, first, last = _train_bound(GCRL, SMALL[:2])
     assert last > first + 5.0, (first, last)
 
 
