@@ -137,3 +137,28 @@ def test_hier_policy_rejects_a_task_of_another_domain(run_dir: Path) -> None:
     result = runner.invoke(app, ["hier-policy", str(run_dir), "--task", "reach_cell"])
     assert result.exit_code == 2
     assert "not a task of four_rooms_nav; its tasks: reach_offset" in result.stderr
+
+
+@pytest.mark.parametrize("name", sorted(TASKS))
+def test_every_task_steps_both_agents(name: str) -> None:
+    task = TASKS[name]
+    env = make(task.env_id)
+    p = env.default_params
+    hier = skill_agent_env(
+        env,
+        p,
+        task,
+        lambda o: o,
+        lambda o, z: jnp.zeros(env.action_size) + z[0],
+        jnp.float32(0.0),
+        2,
+        0.1,
+        2,
+    )
+    flat = flat_agent_env(env, p, task, lambda o: o, 0.1, 2)
+    for denv, action in ((hier, jnp.ones(2)), (flat, jnp.ones(env.action_size))):
+        obs, st = jax.jit(denv.reset)(jax.random.PRNGKey(0))
+        assert obs.shape == (denv.obs_size,)
+        obs, st, reward, done, success = jax.jit(denv.step)(jax.random.PRNGKey(1), st, action)
+        assert obs.shape == (denv.obs_size,) and np.isfinite(float(reward))
+        assert done.dtype == jnp.bool_ and success.dtype == jnp.bool_
