@@ -115,7 +115,7 @@ def hier_policy_run(
                 for k, point in enumerate(curve)
             ],
         }
-        log(f"{name}: success {final['success']:.3f}, return {final['return']:.3f}")
+        log(f"hier-policy: {name} agent trained ({summary['agents'][name]['train_s']:.0f} s)")
     out.mkdir(parents=True, exist_ok=True)
     _save_policies(out / "policies", policies)
     summary["figure"] = str(_plot(summary, out / "curves.png"))
