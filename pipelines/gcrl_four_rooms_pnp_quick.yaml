@@ -21,7 +21,7 @@ method:
   sigma0: 0.1                   # fixed action noise std (PPO does not learn it)
   goal_std: 0.5                 # sigma_g of the fixed posterior N(g; s_n, sigma_g^2): tight vs the 10-unit room
   batch: 64                     # skills per update (PPO's parallel episodes)
-  policy_lr: 3.0e-4             # PPO Adam rate of policy and value MLPs
+  policy_lr: 3.0e-4             # PPO Adam rate, swept on four_rooms_nav (docs/decisions.md)
 
 train:
   updates: 60000                # about 5 minutes on 2 cores (PPO updates are cheap)

@@ -22,7 +22,7 @@ method:
   phi: 0.0                      # fixed skill cube [-1, 1]^d (uniform-prior VIC has no learned size)
   posterior_hidden: [64, 64]    # q_psi(z | s_n), as the Skillset Empowerment pipeline
   batch: 64                     # skills per update (PPO's parallel episodes)
-  policy_lr: 3.0e-4             # PPO Adam rate of policy and value MLPs
+  policy_lr: 1.0e-3             # PPO Adam rate, swept on four_rooms_nav (docs/decisions.md)
 
 train:
   updates: 60000                # about 5 minutes on 2 cores (VIC updates are cheap)
