@@ -205,3 +205,15 @@ def test_missing_file(tmp_path: Path) -> None:
 def test_config_from_dict_names_its_source() -> None:
     with pytest.raises(UserError, match=r"^runs/x/config\.yaml: seed: expected int"):
         config_from_dict({"name": "x", "seed": "a"}, "runs/x/config.yaml")
+
+
+def test_ant_without_brax_names_the_extra(write, monkeypatch) -> None:
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name == "brax" else real(name, *a)
+    )
+    path = write("name: t\nenv: {id: ant}\nmethod: {id: skillset_empowerment}\n")
+    with pytest.raises(UserError, match=r"env.id: ant needs the optional brax extra: pip install"):
+        load_pipeline(path)
