@@ -103,15 +103,21 @@ class MethodConfig:
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
-class SkillsetEmpowermentConfig(MethodConfig):
-    """Skillset Empowerment: learn a large skillset that maximizes empowerment."""
+class _SkillsetForm(MethodConfig):
+    """The skillset every method learns: d-dim skills, the policy MLP f_pi, its action noise."""
 
     skill_dim: int = param(2, "Dimension d of a skill vector z.", ge=1)
     policy_hidden: tuple[int, ...] = param((32,), "Hidden widths of the policy MLP f_pi.", ge=1)
     policy_init_scale: float = param(
         1.0, "Scale of the initial policy's output-layer weights.", gt=0
     )
-    sigma0: float = param(0.1, "Std of the policy's Gaussian action noise.", gt=0)
+    sigma0: float = param(0.1, "Std of the policy's Gaussian action noise (fixed).", gt=0)
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class SkillsetEmpowermentConfig(_SkillsetForm):
+    """Skillset Empowerment: learn a large skillset that maximizes empowerment."""
+
     posterior: str = param(
         "candidate",
         "Posterior trained per candidate skillset (the paper) or once on the current one (eq. 7).",
@@ -174,15 +180,9 @@ class SkillsetEmpowermentConfig(MethodConfig):
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
-class _PPOSkillsConfig(MethodConfig):
+class _PPOSkillsConfig(_SkillsetForm):
     """Fields every PPO-trained baseline shares (`secli.algos.ppo_skills`)."""
 
-    skill_dim: int = param(2, "Dimension d of a skill vector z.", ge=1)
-    policy_hidden: tuple[int, ...] = param((32,), "Hidden widths of the policy MLP f_pi.", ge=1)
-    policy_init_scale: float = param(
-        1.0, "Scale of the initial policy's output-layer weights.", gt=0
-    )
-    sigma0: float = param(0.1, "Std of the policy's Gaussian action noise (fixed).", gt=0)
     batch: int = param(64, "Skills rolled out per update (B).", ge=2)
     policy_lr: float = param(3e-4, "PPO Adam learning rate of the policy and value MLPs.", gt=0)
     ppo_epochs: int = param(4, "PPO epochs per update.", ge=1)

@@ -253,12 +253,17 @@ def _scatter_states(
     ax.legend(loc="upper right", fontsize=8, markerscale=2)
 
 
+def _figure(head: str) -> tuple[Figure, Axes]:
+    """A square figure with the run's heading and one axes."""
+    fig = Figure(figsize=(6, 6), layout="constrained")
+    fig.suptitle(head, fontsize=9)
+    return fig, fig.add_subplot()
+
+
 def _draw_h_sn(
     env_id: str, params: dict, data: _Data, rng: np.random.Generator, head: str
 ) -> Figure:
-    fig = Figure(figsize=(6, 6), layout="constrained")
-    fig.suptitle(head, fontsize=9)
-    ax = fig.add_subplot()
+    fig, ax = _figure(head)
     _scatter_states(ax, env_id, params, data.state_n, rng)
     ax.set_title(f"H(S_n): skill-terminating states of {len(data.state_n)} skills")
     return fig
@@ -267,9 +272,7 @@ def _draw_h_sn(
 def _draw_h_sn_given_z(
     env_id: str, params: dict, data: _Data, rng: np.random.Generator, head: str
 ) -> Figure:
-    fig = Figure(figsize=(6, 6), layout="constrained")
-    fig.suptitle(head, fontsize=9)
-    ax = fig.add_subplot()
+    fig, ax = _figure(head)
     _frame(ax, env_id, params)
     for i, (states, colour) in enumerate(zip(data.rep_state_n, COLOURS, strict=True)):
         for j, (_, marker, pts) in enumerate(_bodies(env_id, states, rng)):
@@ -287,9 +290,7 @@ def _draw_h_sn_given_z(
 
 
 def _draw_h_z(data: _Data, head: str) -> Figure:
-    fig = Figure(figsize=(6, 6), layout="constrained")
-    fig.suptitle(head, fontsize=9)
-    ax = fig.add_subplot()
+    fig, ax = _figure(head)
     d = data.z.shape[1]
     z, post_z = _two_dims(data.z), _two_dims(data.post_z)
     e = float(np.exp(data.phi))

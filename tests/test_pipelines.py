@@ -34,17 +34,22 @@ def test_pipeline_validates(path):
     assert load_pipeline(path).name == path.stem
 
 
+def _assert_one_update_runs(cfg) -> None:
+    """One update of cfg's method from its initial state counts 1 and gives finite metrics."""
+    env = cfg.env.make()
+    algo = make_algorithm(env, env.default_params, cfg.method)
+    state = algo.init(jax.random.PRNGKey(0))
+    state, metrics = jax.jit(algo.update)(state, jax.random.PRNGKey(1))
+    assert int(state.update) == 1
+    assert all(np.isfinite(float(v)) for v in metrics.values()), metrics
+
+
 @pytest.mark.parametrize("env_id", ["four_rooms_pnp", "qr_nav", "qr_pnp", "mountain_car"])
 @pytest.mark.parametrize("posterior", ["candidate", "current"])
 def test_one_update_runs_on_every_domain(env_id, posterior):
     path = Path(__file__).parents[1] / "pipelines" / f"{env_id}_quick.yaml"
     cfg = load_pipeline(path, [*TINY, "method.policy_hidden=[2]", f"method.posterior={posterior}"])
-    env = cfg.env.make()
-    algo = SkillsetEmpowerment(env, env.default_params, cfg.method)
-    state = algo.init(jax.random.PRNGKey(0))
-    state, metrics = jax.jit(algo.update)(state, jax.random.PRNGKey(1))
-    assert int(state.update) == 1
-    assert all(np.isfinite(float(v)) for v in metrics.values()), metrics
+    _assert_one_update_runs(cfg)
 
 
 @pytest.mark.parametrize("option", ["method.critic=mlp", "method.candidate_fit=full"])
@@ -65,10 +70,4 @@ VIC_PIPELINES = [PIPELINES[0].parent / f"vic_{d}_quick.yaml" for d in ("four_roo
 
 @pytest.mark.parametrize("path", VIC_PIPELINES, ids=lambda p: p.stem)
 def test_one_vic_update_runs(path):
-    cfg = load_pipeline(path, ["method.batch=4", "method.normalizer_samples=64"])
-    env = cfg.env.make()
-    algo = make_algorithm(env, env.default_params, cfg.method)
-    state = algo.init(jax.random.PRNGKey(0))
-    state, metrics = jax.jit(algo.update)(state, jax.random.PRNGKey(1))
-    assert int(state.update) == 1
-    assert all(np.isfinite(float(v)) for v in metrics.values()), metrics
+    _assert_one_update_runs(load_pipeline(path, ["method.batch=4", "method.normalizer_samples=64"]))
