@@ -66,7 +66,7 @@ def time_update(cfg: PipelineConfig, devices: int, repeats: int) -> dict[str, An
     from secli.stages import build_core, resolve_devices
 
     core = build_core(cfg.env, cfg.method, len(resolve_devices(devices, cfg.method.id)))
-    state = jax.device_put(core.init(jax.random.PRNGKey(0)), core.placement)
+    state = core.init(jax.random.PRNGKey(0))
     key = jax.random.PRNGKey(1)
     t = time.perf_counter()
     compiled = core.step.lower(state, key, 0).compile()

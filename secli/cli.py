@@ -136,6 +136,21 @@ def train(
     run_dir: RunDirOpt = None,
     resume: ResumeOpt = False,
     force: ForceOpt = False,
+    coordinator: Annotated[
+        str | None,
+        typer.Option(
+            metavar="HOST:PORT",
+            help="Multi-host run: the address process 0 serves (jax.distributed); give it, with"
+            " --num-processes and --process-id, to one secli train per host.",
+            show_default=False,
+        ),
+    ] = None,
+    num_processes: Annotated[
+        int, typer.Option(help="Multi-host run: the number of processes (hosts).")
+    ] = 1,
+    process_id: Annotated[
+        int, typer.Option(help="Multi-host run: this process's index, 0 to --num-processes - 1.")
+    ] = 0,
 ) -> None:
     """Train a pipeline's skillset into a run directory.
 
@@ -144,16 +159,26 @@ def train(
     (the latest train.keep are kept, and update 0).  Ctrl-C saves one and
     exits 130; --resume then continues exactly where the run stopped.  A NaN
     or inf metric stops training (exit 2) without saving the bad state.
+    A multi-host run (--coordinator) needs train.devices=auto and a run
+    directory every host sees; process 0 writes the files.
 
     Example: secli train pipelines/four_rooms_nav.yaml --set train.updates=100
     """
+    if coordinator is not None:
+        from secli import distributed
+
+        distributed.initialize(coordinator, num_processes, process_id)
+    elif num_processes != 1 or process_id != 0:
+        raise UserError("--num-processes and --process-id need --coordinator HOST:PORT")
     from secli import stages
     from secli.config import load_pipeline
 
     cfg = load_pipeline(pipeline, overrides or [])
     run_dir = run_dir or stages.default_run_dir(cfg)
     with _on_interrupt("train", pipeline, overrides, run_dir):
-        _print_train(stages.train(cfg, run_dir, resume=resume, force=force))
+        result = stages.train(cfg, run_dir, resume=resume, force=force)
+    if process_id == 0:
+        _print_train(result)
 
 
 @command(name="eval")

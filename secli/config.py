@@ -123,6 +123,12 @@ class SkillsetEmpowermentConfig(_SkillsetForm):
         "Posterior trained per candidate skillset (the paper) or once on the current one (eq. 7).",
         choices=("candidate", "current"),
     )
+    policy_skill_gain: float = param(
+        1.0,
+        "Scale of the initial policy's first-layer weights on the skill inputs z: weight the"
+        " d skill inputs against many observation inputs.",
+        gt=0,
+    )
     posterior_hidden: tuple[int, ...] = param(
         (64, 64), "Hidden widths of each posterior MLP q_psi.", ge=1
     )

@@ -55,6 +55,12 @@ def init_mlp(key: jax.Array, spec: MLPSpec, out_scale: float = 1.0) -> jax.Array
     return jnp.concatenate(parts)
 
 
+def scale_input_rows(spec: MLPSpec, flat: jax.Array, start: int, stop: int, gain: float):
+    """`flat` with the first layer's weights on inputs start..stop-1 multiplied by `gain`."""
+    out = spec.sizes[1]
+    return flat.at[start * out : stop * out].multiply(gain)
+
+
 def mlp_apply(spec: MLPSpec, flat: jax.Array, x: jax.Array) -> jax.Array:
     """Apply the MLP with parameters `flat` [num_params] to inputs x [..., in] -> [..., out]."""
     layers = spec.layers()

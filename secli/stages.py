@@ -14,6 +14,7 @@ what the uninterrupted run would have done.
 
 from __future__ import annotations
 
+import contextlib
 import datetime
 import functools
 import json
@@ -29,6 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 from rich.console import Console
 
+from secli import distributed
 from secli.checkpoint import Checkpoints
 from secli.config import PipelineConfig, config_to_dict, dump_yaml, load_pipeline
 from secli.errors import UserError
@@ -68,12 +70,13 @@ class _Core(NamedTuple):
     init: Callable[[jax.Array], Any]
     step: Callable[[Any, jax.Array, int], tuple[Any, dict[str, jax.Array]]]
     finite: Callable[[Any], jax.Array]
-    placement: Any  # where the state lives: one device, or replicated over the mesh
+    placement: Any  # where the state lives: a Sharding, one device or replicated over the mesh
 
 
 def resolve_devices(setting: int | str, method_id: str) -> list[Any]:
-    """The devices `train.devices` names (`auto`: all; N: the first N); `UserError` if too many
-    or if the method cannot shard."""
+    """The devices `train.devices` names (`auto`: all, of every process; N: the first N);
+    `UserError` if too many, if a multi-host run would leave a host idle, or if the method cannot
+    shard."""
     from secli.algos import SHARDED
 
     available = jax.devices()
@@ -82,6 +85,11 @@ def resolve_devices(setting: int | str, method_id: str) -> list[Any]:
         raise UserError(
             f"train.devices: {count} requested, {len(available)} available"
             f" ({available[0].platform}); use auto or at most {len(available)}"
+        )
+    if jax.process_count() > 1 and count != len(available):
+        raise UserError(
+            f"train.devices: {count}; a run of {jax.process_count()} processes uses all"
+            f" {len(available)} devices of all of them: set train.devices=auto"
         )
     if count > 1 and method_id not in SHARDED:
         raise UserError(
@@ -95,7 +103,7 @@ def resolve_devices(setting: int | str, method_id: str) -> list[Any]:
 def build_core(env_cfg: Any, method_cfg: Any, devices: int = 1) -> _Core:
     """Build (once per process and config: compiled code is reused by later stages) the core,
     its per-coordinate work sharded over the first `devices` devices."""
-    from jax.sharding import NamedSharding, PartitionSpec
+    from jax.sharding import NamedSharding, PartitionSpec, SingleDeviceSharding
 
     from secli.algos import make_algorithm
 
@@ -104,7 +112,9 @@ def build_core(env_cfg: Any, method_cfg: Any, devices: int = 1) -> _Core:
         jax.make_mesh((devices,), ("p",), devices=jax.devices()[:devices]) if devices > 1 else None
     )
     algo = make_algorithm(env, env.default_params, method_cfg, mesh)
-    placement = NamedSharding(mesh, PartitionSpec()) if mesh else jax.devices()[0]
+    placement = (
+        NamedSharding(mesh, PartitionSpec()) if mesh else SingleDeviceSharding(jax.devices()[0])
+    )
 
     def step(state: Any, base_key: jax.Array, update: jax.Array) -> tuple[Any, dict]:
         return algo.update(state, jax.random.fold_in(base_key, update))
@@ -118,7 +128,7 @@ def build_core(env_cfg: Any, method_cfg: Any, devices: int = 1) -> _Core:
         env,
         env.default_params,
         algo,
-        jax.jit(algo.init),
+        jax.jit(algo.init, out_shardings=placement),
         jax.jit(step),
         jax.jit(finite),
         placement,
@@ -162,29 +172,36 @@ def train(
     sessions: it includes compiling the first update of each session, logging and checkpoint
     saves, but not start-up (imports, init, restore); a session's time after its last
     checkpoint is lost with the session.  Only logging points and checkpoints wait for the device.
+
+    Under `jax.distributed` (see `secli.distributed`) every process calls `train` alike; only
+    process 0 writes config.yaml, metrics.jsonl and the console.
     """
-    console = console or Console()
+    primary = distributed.is_primary()
+    console = console if primary and console else Console(quiet=not primary)
     run_dir = Path(run_dir)
     if resume and force:
         raise UserError("--resume and --force exclude each other: continue the run or replace it")
     devices = resolve_devices(cfg.train.devices, cfg.method.id)
-    _claim_run_dir(cfg, run_dir, resume, force)
+    _check_run_dir(cfg, run_dir, resume, force)
+    distributed.barrier("secli-run-dir-checked")  # every process has read it before it changes
+    if primary:
+        _claim_run_dir(cfg, run_dir, force)
+    distributed.barrier("secli-run-dir-claimed")
     core = build_core(cfg.env, cfg.method, len(devices))
     total = cfg.train.updates
     with Checkpoints(run_dir / CHECKPOINTS, keep=cfg.train.keep) as ckpt:
         if ckpt.latest() is None:
             base_key = jax.random.PRNGKey(cfg.seed)
-            # Placed as a restored state is, so both use one compiled update.
-            state = jax.device_put(core.init(base_key), core.placement)
+            state = core.init(base_key)  # placed as a restored state is: one compiled update
             start, wall = 0, 0.0
             ckpt.save(0, state, _meta(0, base_key, 0.0))
         else:
             abstract = jax.eval_shape(core.init, jax.random.PRNGKey(cfg.seed))
             state, meta = ckpt.restore(abstract)
-            state = jax.device_put(state, core.placement)
             start, wall = int(meta["update"]), float(meta["wall_s"])
             base_key = jnp.asarray(meta["key"], jnp.uint32)
-        _truncate_metrics(run_dir / METRICS, start)
+        if primary:
+            _truncate_metrics(run_dir / METRICS, start)
         if start >= total:
             console.print(f"{run_dir}: already trained to update {start} (train.updates = {total})")
             return TrainResult(run_dir, start, total, 0, wall)
@@ -211,8 +228,11 @@ def _loop(
     t0 = time.perf_counter()
     last_done, last_t = start, t0
     carry = (state, start, {})  # replaced in ONE assignment, so Ctrl-C never splits it
+    metrics_file = (
+        (run_dir / METRICS).open("a") if distributed.is_primary() else contextlib.nullcontext()
+    )
     try:
-        with TrainProgress(console, total, start) as progress, (run_dir / METRICS).open("a") as out:
+        with TrainProgress(console, total, start) as progress, metrics_file as out:
             while carry[1] < total:
                 carry = _advance(core.step, base_key, carry)
                 state, done, metrics = carry
@@ -225,8 +245,9 @@ def _loop(
                     rate = (done - last_done) / max(now - last_t, 1e-9)
                     record = {"update": done, "wall_s": wall0 + now - t0, **values}
                     record["updates_per_s"] = rate
-                    out.write(json.dumps(record) + "\n")
-                    out.flush()
+                    if out is not None:
+                        out.write(json.dumps(record) + "\n")
+                        out.flush()
                     progress.log(record)
                     last_done, last_t = done, now
                 if done % every == 0 or done == total:
@@ -266,9 +287,9 @@ def _meta(update: int, base_key: jax.Array, wall_s: float) -> dict[str, Any]:
     }
 
 
-def _claim_run_dir(cfg: PipelineConfig, run_dir: Path, resume: bool, force: bool) -> None:
-    """Check (resume) or clear (force) the run directory, then write the resolved config.yaml."""
-    owned = [run_dir / name for name in (CONFIG, METRICS, CHECKPOINTS, EVALS)]
+def _check_run_dir(cfg: PipelineConfig, run_dir: Path, resume: bool, force: bool) -> None:
+    """`UserError` unless `cfg` may train in `run_dir`: resume a run of the same trajectory, or
+    start one where none is (or `force`).  Reads only."""
     if resume:
         saved = read_run_config(run_dir)
         changed = _trajectory_changes(saved, cfg)
@@ -278,13 +299,17 @@ def _claim_run_dir(cfg: PipelineConfig, run_dir: Path, resume: bool, force: bool
                 f" {', '.join(changed)}; only {', '.join(RESUMABLE_SECTIONS)} may change on resume"
                 " (use --force to start over)"
             )
-    elif any(path.exists() for path in owned[:3]):
-        if not force:
-            raise UserError(
-                f"{run_dir} already holds a run; pass --resume to continue it"
-                " or --force to delete it and start over"
-            )
-        for path in owned:
+    elif not force and any((run_dir / name).exists() for name in (CONFIG, METRICS, CHECKPOINTS)):
+        raise UserError(
+            f"{run_dir} already holds a run; pass --resume to continue it"
+            " or --force to delete it and start over"
+        )
+
+
+def _claim_run_dir(cfg: PipelineConfig, run_dir: Path, force: bool) -> None:
+    """Clear the run directory (`force`: secli's files only); write the resolved config.yaml."""
+    if force:
+        for path in (run_dir / name for name in (CONFIG, METRICS, CHECKPOINTS, EVALS)):
             if path.is_dir():
                 shutil.rmtree(path)
             elif path.exists():

@@ -168,3 +168,14 @@ def test_candidate_chunking_does_not_change_the_update():
     for a, b in zip(jax.tree.leaves(s1), jax.tree.leaves(s2), strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6)
     assert m1.keys() == m2.keys()
+
+
+def test_policy_skill_gain_scales_only_the_skill_rows():
+    (_, _, plain), (_, _, gained) = _algo(), _algo("method.policy_skill_gain=4")
+    pi_a = plain.greedy(plain.init(jax.random.PRNGKey(0)))[1]
+    pi_b = gained.greedy(gained.init(jax.random.PRNGKey(0)))[1]
+    spec = plain.policy_spec
+    obs_size, hidden = spec.sizes[0] - 2, spec.sizes[1]  # inputs: [obs, z], d = 2
+    ratio = np.ones(spec.num_params)
+    ratio[obs_size * hidden : (obs_size + 2) * hidden] = 4.0
+    np.testing.assert_allclose(pi_b, pi_a * ratio, rtol=1e-6)
