@@ -28,7 +28,7 @@ train:
   log_every: 100
 
 eval:
-  samples: 8192
+  samples: 65536                # 432-pixel s_n: with 8192 the fresh posterior read ~0.9 nats low (docs/decisions.md)
   repeats: 5
 
 stages: [train, eval]
