@@ -19,6 +19,7 @@ method:
   posterior: candidate          # the paper's candidate posteriors; `current` is the eq. 7 ablation
   batch: 64                     # B skills per candidate per update
   policy_init_scale: 3.0        # initial actions must cross the +-1/3 move thresholds
+  policy_skill_gain: 10.0       # z is 4 of 436 inputs: weight it like the pixels at init (docs/decisions.md)
   posterior_hidden: [64]        # 432-pixel input; one hidden layer
 
 train:
