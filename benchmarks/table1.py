@@ -3,16 +3,20 @@
     python benchmarks/table1.py --seeds 0 1 2 [--only four_rooms_nav ...]
 
 Each run trains its pipeline's `train.updates` in `checkpoints/table1/<pipeline>-s<seed>/` and is
-scored by the common protocol (`secli eval`); then `secli report` over all of them writes
-`benchmarks/results/table1.{md,json}`.  Resumable: a run whose last update is already evaluated
-is skipped, a partly trained one resumes from its latest checkpoint.  It takes hours on 2 cores
-(the QR Skillset Empowerment runs dominate: about 1.3 s per update).
+scored by the common protocol (`secli eval`).  Its result is appended to
+`benchmarks/results/table1_runs.jsonl` (committed), and `secli report`'s aggregation over every
+line there writes `benchmarks/results/table1.{md,json}`.  Resumable, also on a fresh machine: a
+run already in table1_runs.jsonl is skipped, an evaluated run directory is recorded, a partly
+trained one resumes from its latest checkpoint.  It takes hours on 2 cores (the QR Skillset
+Empowerment runs dominate: about 1.3 s per update).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import os
 from pathlib import Path
 
 from secli import report
@@ -39,6 +43,16 @@ RUNS = [
 ]
 
 
+def _read_results(path: Path) -> dict[str, report.RunResult]:
+    """The recorded runs, by run directory name."""
+    fields = {f.name for f in dataclasses.fields(report.RunResult)}
+    out = {}
+    for r in read_records(path):
+        result = report.RunResult(**{k: v for k, v in r.items() if k in fields})
+        out[Path(result.run_dir).name] = result
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
@@ -46,7 +60,8 @@ def main() -> None:
     ap.add_argument("--root", type=Path, default=ROOT / "checkpoints" / "table1")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "table1")
     args = ap.parse_args()
-    done = []
+    runs_file = args.out.with_name("table1_runs.jsonl")
+    recorded = _read_results(runs_file)
     for pipeline, overrides in RUNS:
         for seed in args.seeds:
             cfg = load_pipeline(ROOT / "pipelines" / pipeline, [*overrides, f"seed={seed}"])
@@ -54,15 +69,21 @@ def main() -> None:
                 continue
             tag = "-current" if overrides else ""
             run_dir = args.root / f"{Path(pipeline).stem}{tag}-s{seed}"
+            if run_dir.name in recorded:
+                continue
             evaluated = {r["update"] for r in read_records(run_dir / EVALS)}
             if cfg.train.updates not in evaluated:
                 resume = (run_dir / CHECKPOINTS).is_dir()
                 train(cfg, run_dir, resume=resume, force=not resume)
-                record = evaluate_run(run_dir)
-                print(f"{run_dir.name}: {record['mi_nats']:.3f} nats", flush=True)
-            done.append(run_dir)
-    groups = report.aggregate(report.collect(done))
-    args.out.parent.mkdir(parents=True, exist_ok=True)
+                evaluate_run(run_dir)
+            (result,) = report.collect([run_dir])
+            print(f"{run_dir.name}: {result.mi_nats:.3f} nats", flush=True)
+            runs_file.parent.mkdir(parents=True, exist_ok=True)
+            with runs_file.open("a", encoding="utf-8") as f:
+                where = os.path.relpath(run_dir, ROOT)  # no machine-specific prefix in the repo
+                f.write(json.dumps({**dataclasses.asdict(result), "run_dir": where}) + "\n")
+            recorded[run_dir.name] = result
+    groups = report.aggregate(recorded.values())
     args.out.with_suffix(".md").write_text(report.to_markdown(groups), encoding="utf-8")
     records = report.to_records(groups)
     args.out.with_suffix(".json").write_text(json.dumps(records, indent=1) + "\n")
