@@ -45,12 +45,7 @@ RUNS = [
 
 def _read_results(path: Path) -> dict[str, report.RunResult]:
     """The recorded runs, by run directory name."""
-    fields = {f.name for f in dataclasses.fields(report.RunResult)}
-    out = {}
-    for r in read_records(path):
-        result = report.RunResult(**{k: v for k, v in r.items() if k in fields})
-        out[Path(result.run_dir).name] = result
-    return out
+    return {Path(r["run_dir"]).name: report.RunResult(**r) for r in read_records(path)}
 
 
 def main() -> None:
@@ -61,6 +56,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "table1")
     args = ap.parse_args()
     runs_file = args.out.with_name("table1_runs.jsonl")
+    runs_file.parent.mkdir(parents=True, exist_ok=True)
     recorded = _read_results(runs_file)
     for pipeline, overrides in RUNS:
         for seed in args.seeds:
@@ -78,7 +74,6 @@ def main() -> None:
                 evaluate_run(run_dir)
             (result,) = report.collect([run_dir])
             print(f"{run_dir.name}: {result.mi_nats:.3f} nats", flush=True)
-            runs_file.parent.mkdir(parents=True, exist_ok=True)
             with runs_file.open("a", encoding="utf-8") as f:
                 where = os.path.relpath(run_dir, ROOT)  # no machine-specific prefix in the repo
                 f.write(json.dumps({**dataclasses.asdict(result), "run_dir": where}) + "\n")

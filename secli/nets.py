@@ -55,7 +55,9 @@ def init_mlp(key: jax.Array, spec: MLPSpec, out_scale: float = 1.0) -> jax.Array
     return jnp.concatenate(parts)
 
 
-def scale_input_rows(spec: MLPSpec, flat: jax.Array, start: int, stop: int, gain: float):
+def scale_input_rows(
+    spec: MLPSpec, flat: jax.Array, start: int, stop: int, gain: float
+) -> jax.Array:
     """`flat` with the first layer's weights on inputs start..stop-1 multiplied by `gain`."""
     out = spec.sizes[1]
     return flat.at[start * out : stop * out].multiply(gain)
