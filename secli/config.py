@@ -158,6 +158,15 @@ class SkillsetEmpowermentConfig(_SkillsetForm):
     )
     actor_lr: float = param(1e-4, "Adam learning rate of the pi actor f_lambda.", ge=0)
     phi_actor_lr: float = param(1e-4, "Adam learning rate of the phi actor f_mu.", ge=0)
+    actor_lr_decay: int = param(
+        0,
+        "Updates over which both actors' learning rates decay (cosine) to actor_lr_floor times"
+        " their value, then stay there; 0 keeps them constant.",
+        ge=0,
+    )
+    actor_lr_floor: float = param(
+        0.1, "Final fraction of the actors' learning rates when actor_lr_decay > 0.", gt=0, le=1
+    )
     critic: str = param(
         "linear",
         "Critic form: local-linear per coordinate, or the paper's small MLP.",

@@ -179,3 +179,31 @@ def test_policy_skill_gain_scales_only_the_skill_rows():
     ratio = np.ones(spec.num_params)
     ratio[obs_size * hidden : (obs_size + 2) * hidden] = 4.0
     np.testing.assert_allclose(pi_b, pi_a * ratio, rtol=1e-6)
+
+
+def test_actor_lr_decay_follows_the_cosine_schedule():
+    """Under a constant gradient Adam steps by exactly its rate: decay 0 keeps `actor_lr`; decay K
+    starts at `actor_lr` and holds `actor_lr_floor`·`actor_lr` from update K on, for both actors."""
+    _, _, const = _algo("method.actor_lr=1e-3", "method.phi_actor_lr=2e-3")
+    _, _, decayed = _algo(
+        "method.actor_lr=1e-3",
+        "method.phi_actor_lr=2e-3",
+        "method.actor_lr_decay=10",
+        "method.actor_lr_floor=0.1",
+    )
+
+    def steps(opt, n=14):
+        g = jnp.ones(3)
+        state = opt.init(g)
+        sizes = []
+        for _ in range(n):
+            upd, state = opt.update(g, state, g)
+            sizes.append(float(-upd[0]))
+        return np.array(sizes)
+
+    np.testing.assert_allclose(steps(const.lam_opt), 1e-3, rtol=1e-4)
+    for opt, rate in [(decayed.lam_opt, 1e-3), (decayed.mu_opt, 2e-3)]:
+        got = steps(opt)
+        np.testing.assert_allclose(got[0], rate, rtol=1e-4)
+        np.testing.assert_allclose(got[10:], 0.1 * rate, rtol=1e-4)
+        assert np.all(np.diff(got[:11]) < 0)

@@ -60,6 +60,14 @@ from secli.nets import (
 from secli.skillset import LOG2, Normalizer, entropy_z, fit_normalizer, rollout, sample_noise
 
 
+def _actor_rate(rate: float, hp: Any) -> Any:
+    """An actor's Adam rate: constant, or cosine-decayed to `actor_lr_floor`·rate over
+    `actor_lr_decay` updates (the optimiser then carries a step count in its state)."""
+    if hp.actor_lr_decay == 0:
+        return rate
+    return optax.cosine_decay_schedule(rate, hp.actor_lr_decay, alpha=hp.actor_lr_floor)
+
+
 class Critic(NamedTuple):
     """Per-coordinate critics: params [K, ...] and their optimiser state (mlp only)."""
 
@@ -103,8 +111,8 @@ class SkillsetEmpowerment:
         self.post_spec = post.posterior_spec(obs, d, hp.posterior_hidden)  # input: normalised s_n
         self.critic_spec = MLPSpec((1, *hp.critic_hidden, 1), "tanh")
         self.post_opt = optax.adam(hp.posterior_lr)
-        self.lam_opt = optax.adam(hp.actor_lr)
-        self.mu_opt = optax.adam(hp.phi_actor_lr)
+        self.lam_opt = optax.adam(_actor_rate(hp.actor_lr, hp))
+        self.mu_opt = optax.adam(_actor_rate(hp.phi_actor_lr, hp))
         self.critic_opt = optax.adam(hp.critic_lr)
 
     # ----------------------------------------------------------------------------- greedy skillset

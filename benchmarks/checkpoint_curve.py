@@ -1,0 +1,70 @@
+"""Score every kept checkpoint of a `secli train` run: a learning curve by update count.
+
+    secli train pipelines/four_rooms_nav_quick.yaml --set train.updates=80000 \
+        --set train.checkpoint_every=10000 --set train.keep=10 --run-dir /tmp/nav
+    python benchmarks/checkpoint_curve.py /tmp/nav --label decay-s0 \
+        --out benchmarks/results/four_rooms_nav_20min.jsonl
+
+Each checkpoint is scored by the run's evaluation protocol (`secli eval RUN --step N`, which
+also appends to RUN/eval.jsonl) and one line per checkpoint, in `train_eval.py`'s format, is
+appended to --out.  Training minutes and ms/update come from the run's metrics.jsonl: they are
+the run's own wall clock, so they mean something only if the run had the machine to itself.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+from pathlib import Path
+
+import jax
+
+from secli.config import load_pipeline
+from secli.jsonl import read_records
+from secli.stages import CHECKPOINTS, CONFIG, METRICS, evaluate_run
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("run_dir", type=Path)
+    ap.add_argument("--label", default="")
+    ap.add_argument("--out", required=True)
+    args = ap.parse_args()
+    cfg = load_pipeline(args.run_dir / CONFIG)
+    wall = {0: 0.0} | {r["update"]: r["wall_s"] for r in read_records(args.run_dir / METRICS)}
+    steps = sorted(int(p.name) for p in (args.run_dir / CHECKPOINTS).iterdir() if p.name.isdigit())
+    machine = f"{platform.machine()} {os.cpu_count()} cores, {platform.processor() or 'cpu'}"
+    previous = None
+    for step in steps:
+        r = evaluate_run(args.run_dir, step=step)
+        seconds = wall[max(u for u in wall if u <= step)]  # the last log line at or before it
+        ms = None
+        if previous is not None and step in wall:
+            ms = 1000 * (seconds - wall[previous]) / (step - previous)
+        line = {
+            "pipeline": cfg.name,
+            "label": args.label,
+            "overrides": [],
+            "env": cfg.env.id,
+            "method": cfg.method.id,
+            "posterior": getattr(cfg.method, "posterior", None),
+            "seed": cfg.seed,
+            "update": step,
+            "train_minutes": seconds / 60,
+            "mi_nats": r["mi_nats"],
+            "mi_stderr": r["mi_stderr"],
+            "phi": r["phi"],
+            "ms_per_update": ms,
+            "machine": machine,
+            "jax": jax.__version__,
+        }
+        print(json.dumps(line), flush=True)
+        with open(args.out, "a") as f:
+            f.write(json.dumps(line) + "\n")
+        previous = step if step in wall else previous
+
+
+if __name__ == "__main__":
+    main()
