@@ -1,6 +1,6 @@
 """The paper's Table 1 on this machine: every (domain, method) quick pipeline over several seeds.
 
-    python benchmarks/table1.py --seeds 0 1 2 [--only four_rooms_nav ...]
+    python benchmarks/table1.py --seeds 0 1 2 [--only four_rooms_nav ...] [--methods vic ...]
 
 Each run trains its pipeline's `train.updates` in `checkpoints/table1/<pipeline>-s<seed>/` and is
 scored by the common protocol (`secli eval`).  Its result is appended to
@@ -25,20 +25,20 @@ from secli.jsonl import read_records
 from secli.stages import CHECKPOINTS, EVALS, evaluate_run, train
 
 ROOT = Path(__file__).parents[1]
-# (pipeline, --set overrides): the methods of the paper's Table 1 plus the eq. 7 ablation.
+# (method, pipeline, --set overrides): the methods of the paper's Table 1 plus the eq. 7 ablation.
 RUNS = [
-    (f"{prefix}{domain}_quick.yaml", overrides)
+    (method, f"{prefix}{domain}_quick.yaml", overrides)
     for domain, baseline in [
         ("four_rooms_nav", "gcrl"),
         ("four_rooms_pnp", "gcrl"),
         ("qr_nav", "rig"),
         ("qr_pnp", "rig"),
     ]
-    for prefix, overrides in [
-        ("", []),
-        ("", ["method.posterior=current"]),
-        ("vic_", []),
-        (f"{baseline}_", []),
+    for method, prefix, overrides in [
+        ("skillset_empowerment", "", []),
+        ("current", "", ["method.posterior=current"]),
+        ("vic", "vic_", []),
+        (baseline, f"{baseline}_", []),
     ]
 ]
 
@@ -52,20 +52,27 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--only", nargs="+", help="domains to run (default: all)")
+    ap.add_argument(
+        "--methods",
+        nargs="+",
+        choices=["skillset_empowerment", "current", "vic", "gcrl", "rig"],
+        help="methods to run (default: all; `current` is the eq. 7 ablation)",
+    )
     ap.add_argument("--root", type=Path, default=ROOT / "checkpoints" / "table1")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "table1")
     args = ap.parse_args()
     runs_file = args.out.with_name("table1_runs.jsonl")
     runs_file.parent.mkdir(parents=True, exist_ok=True)
-    recorded = _read_results(runs_file)
-    for pipeline, overrides in RUNS:
+    for method, pipeline, overrides in RUNS:
+        if args.methods and method not in args.methods:
+            continue
         for seed in args.seeds:
             cfg = load_pipeline(ROOT / "pipelines" / pipeline, [*overrides, f"seed={seed}"])
             if args.only and cfg.env.id not in args.only:
                 continue
             tag = "-current" if overrides else ""
             run_dir = args.root / f"{Path(pipeline).stem}{tag}-s{seed}"
-            if run_dir.name in recorded:
+            if run_dir.name in _read_results(runs_file):  # reread: another process may add
                 continue
             evaluated = {r["update"] for r in read_records(run_dir / EVALS)}
             if cfg.train.updates not in evaluated:
@@ -77,8 +84,7 @@ def main() -> None:
             with runs_file.open("a", encoding="utf-8") as f:
                 where = os.path.relpath(run_dir, ROOT)  # no machine-specific prefix in the repo
                 f.write(json.dumps({**dataclasses.asdict(result), "run_dir": where}) + "\n")
-            recorded[run_dir.name] = result
-    groups = report.aggregate(recorded.values())
+    groups = report.aggregate(_read_results(runs_file).values())
     args.out.with_suffix(".md").write_text(report.to_markdown(groups), encoding="utf-8")
     records = report.to_records(groups)
     args.out.with_suffix(".json").write_text(json.dumps(records, indent=1) + "\n")

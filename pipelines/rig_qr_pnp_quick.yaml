@@ -18,6 +18,7 @@ method:
   skill_dim: 4                  # VAE latent (goal) dimension, as d of the Skillset Empowerment pipeline
   policy_hidden: [4]            # f_pi hidden widths, as the Skillset Empowerment pipeline
   policy_init_scale: 3.0        # initial policy, as the Skillset Empowerment pipeline
+  policy_skill_gain: 10.0       # skill (goal) inputs weighted as in the Skillset Empowerment pipeline
   sigma0: 0.1                   # fixed action noise std (PPO does not learn it)
   goal_std: 0.2                 # sigma_g of the latent goal posterior (prior N(0, 1) per dim)
   vae_hidden: [64]              # VAE encoder/decoder hidden widths

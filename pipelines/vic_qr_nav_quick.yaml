@@ -18,6 +18,7 @@ method:
   skill_dim: 4                  # d, as the Skillset Empowerment pipeline
   policy_hidden: [4]            # f_pi hidden widths, as the Skillset Empowerment pipeline
   policy_init_scale: 3.0        # initial policy, as the Skillset Empowerment pipeline
+  policy_skill_gain: 10.0       # skill (goal) inputs weighted as in the Skillset Empowerment pipeline
   sigma0: 0.1                   # fixed action noise std (PPO does not learn it)
   phi: 0.0                      # fixed skill cube [-1, 1]^d (uniform-prior VIC has no learned size)
   posterior_hidden: [64]        # q_psi(z | s_n), as the Skillset Empowerment pipeline

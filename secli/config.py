@@ -111,6 +111,12 @@ class _SkillsetForm(MethodConfig):
     policy_init_scale: float = param(
         1.0, "Scale of the initial policy's output-layer weights.", gt=0
     )
+    policy_skill_gain: float = param(
+        1.0,
+        "Scale of the initial policy's first-layer weights on its skill (or goal) inputs: weight"
+        " those few inputs against many observation inputs.",
+        gt=0,
+    )
     sigma0: float = param(0.1, "Std of the policy's Gaussian action noise (fixed).", gt=0)
 
 
@@ -122,12 +128,6 @@ class SkillsetEmpowermentConfig(_SkillsetForm):
         "candidate",
         "Posterior trained per candidate skillset (the paper) or once on the current one (eq. 7).",
         choices=("candidate", "current"),
-    )
-    policy_skill_gain: float = param(
-        1.0,
-        "Scale of the initial policy's first-layer weights on the skill inputs z: weight the"
-        " d skill inputs against many observation inputs.",
-        gt=0,
     )
     posterior_hidden: tuple[int, ...] = param(
         (64, 64), "Hidden widths of each posterior MLP q_psi.", ge=1

@@ -107,3 +107,19 @@ def test_rig_fits_its_vae_and_scores_latent_goals() -> None:
     state = algo.init(jax.random.PRNGKey(0))
     state, metrics = jax.jit(algo.update)(state, jax.random.PRNGKey(3))
     assert np.isfinite(float(metrics["mi_train"])) and "vae_loss" in metrics
+
+
+def test_policy_skill_gain_scales_only_the_condition_rows() -> None:
+    """The baselines' initial policy takes the same skill-input gain as Skillset Empowerment's."""
+
+    def actor(*overrides: str):
+        cfg = load_pipeline(VIC, [*SMALL, *overrides])
+        env = cfg.env.make()
+        algo = make_algorithm(env, env.default_params, cfg.method)
+        return algo, algo.init(jax.random.PRNGKey(0)).policy.actor
+
+    (algo, plain), (_, gained) = actor(), actor("method.policy_skill_gain=4")
+    obs, hidden = algo.env.observation_size, algo.policy_spec.sizes[1]
+    ratio = np.ones(algo.policy_spec.num_params)
+    ratio[obs * hidden : (obs + algo.condition_size) * hidden] = 4.0
+    np.testing.assert_allclose(gained, plain * ratio, rtol=1e-6)

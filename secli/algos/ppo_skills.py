@@ -20,7 +20,7 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from secli.nets import MLPSpec, init_mlp, mlp_apply
+from secli.nets import MLPSpec, init_mlp, mlp_apply, scale_input_rows
 from secli.rl.ppo import Learner, Params, PPOSettings, Transition
 from secli.skillset import Normalizer, entropy_z, fit_normalizer
 
@@ -38,8 +38,9 @@ class SkillsState(NamedTuple):
 class PPOSkills:
     """Base of the PPO-trained baselines for one environment and method config `hp`; no I/O.
 
-    `hp` needs skill_dim, policy_hidden, policy_init_scale, sigma0, batch, policy_lr, ppo_epochs,
-    ppo_minibatches, ppo_clip, gae_lambda, value_hidden, normalizer_samples.
+    `hp` needs skill_dim, policy_hidden, policy_init_scale, policy_skill_gain, sigma0, batch,
+    policy_lr, ppo_epochs, ppo_minibatches, ppo_clip, gae_lambda, value_hidden,
+    normalizer_samples.
     """
 
     condition_size: int  # size of c(z)
@@ -95,6 +96,14 @@ class PPOSkills:
         """Random policy π0 (drawn as Skillset Empowerment's), fresh value function and extra."""
         k_norm, k_pi, k_ppo, k_extra = jax.random.split(key, 4)
         pi0 = init_mlp(k_pi, self.policy_spec, out_scale=self.hp.policy_init_scale)
+        obs_size = self.env.observation_size  # inputs: [norm(obs), c(z)]
+        pi0 = scale_input_rows(
+            self.policy_spec,
+            pi0,
+            obs_size,
+            obs_size + self.condition_size,
+            self.hp.policy_skill_gain,
+        )
         policy, policy_opt = self.learner.init(k_ppo, actor=pi0)
         norm = fit_normalizer(k_norm, self.env, self.env_params, self.hp.normalizer_samples)
         return SkillsState(policy, policy_opt, self.init_extra(k_extra, norm), norm, jnp.int32(0))
