@@ -14,12 +14,10 @@ the run's own wall clock, so they mean something only if the run had the machine
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import platform
 from pathlib import Path
+from types import SimpleNamespace
 
-import jax
+from train_eval import append_line, curve_line
 
 from secli.config import load_pipeline
 from secli.jsonl import read_records
@@ -35,7 +33,6 @@ def main() -> None:
     cfg = load_pipeline(args.run_dir / CONFIG)
     wall = {0: 0.0} | {r["update"]: r["wall_s"] for r in read_records(args.run_dir / METRICS)}
     steps = sorted(int(p.name) for p in (args.run_dir / CHECKPOINTS).iterdir() if p.name.isdigit())
-    machine = f"{platform.machine()} {os.cpu_count()} cores, {platform.processor() or 'cpu'}"
     previous = None
     for step in steps:
         r = evaluate_run(args.run_dir, step=step)
@@ -43,26 +40,8 @@ def main() -> None:
         ms = None
         if previous is not None and step in wall:
             ms = 1000 * (seconds - wall[previous]) / (step - previous)
-        line = {
-            "pipeline": cfg.name,
-            "label": args.label,
-            "overrides": [],
-            "env": cfg.env.id,
-            "method": cfg.method.id,
-            "posterior": getattr(cfg.method, "posterior", None),
-            "seed": cfg.seed,
-            "update": step,
-            "train_minutes": seconds / 60,
-            "mi_nats": r["mi_nats"],
-            "mi_stderr": r["mi_stderr"],
-            "phi": r["phi"],
-            "ms_per_update": ms,
-            "machine": machine,
-            "jax": jax.__version__,
-        }
-        print(json.dumps(line), flush=True)
-        with open(args.out, "a") as f:
-            f.write(json.dumps(line) + "\n")
+        result = SimpleNamespace(**{k: r[k] for k in ("mi_nats", "mi_stderr", "phi")})
+        append_line(args.out, curve_line(cfg, cfg.name, args.label, [], step, seconds, result, ms))
         previous = step if step in wall else previous
 
 

@@ -15,12 +15,51 @@ import json
 import os
 import platform
 import time
+from typing import Any
 
 import jax
 
 from secli.algos import make_algorithm
 from secli.config import load_pipeline
 from secli.evaluate import EvalSettings, evaluate
+
+
+def curve_line(
+    cfg: Any,
+    pipeline: str,
+    label: str,
+    overrides: list[str],
+    update: int,
+    train_s: float,
+    result: Any,
+    ms_per_update: float | None,
+) -> dict[str, Any]:
+    """One learning-curve line: the run, its update and training seconds, and the evaluation
+    `result` (anything with mi_nats, mi_stderr and phi), with this machine named."""
+    return {
+        "pipeline": pipeline,
+        "label": label,
+        "overrides": overrides,
+        "env": cfg.env.id,
+        "method": cfg.method.id,
+        "posterior": getattr(cfg.method, "posterior", None),
+        "seed": cfg.seed,
+        "update": update,
+        "train_minutes": train_s / 60,
+        "mi_nats": result.mi_nats,
+        "mi_stderr": result.mi_stderr,
+        "phi": result.phi,
+        "ms_per_update": ms_per_update,
+        "machine": f"{platform.machine()} {os.cpu_count()} cores, {platform.processor() or 'cpu'}",
+        "jax": jax.__version__,
+    }
+
+
+def append_line(path: str, line: dict[str, Any]) -> None:
+    """Print `line` and append it to the JSON-lines file `path`."""
+    print(json.dumps(line), flush=True)
+    with open(path, "a") as f:
+        f.write(json.dumps(line) + "\n")
 
 
 def main() -> None:
@@ -35,7 +74,6 @@ def main() -> None:
     env = cfg.env.make()
     algo = make_algorithm(env, env.default_params, cfg.method)
     settings = EvalSettings(samples=cfg.eval.samples, repeats=cfg.eval.repeats)
-    machine = f"{platform.machine()} {os.cpu_count()} cores, {platform.processor() or 'cpu'}"
 
     def score(state):
         phi, pi = algo.greedy(state)
@@ -56,27 +94,8 @@ def main() -> None:
 
     def record(update, train_s, state, ms):
         r = score(state)
-        line = {
-            "pipeline": args.pipeline,
-            "label": args.label,
-            "overrides": args.overrides,
-            "env": cfg.env.id,
-            "method": cfg.method.id,
-            "posterior": getattr(cfg.method, "posterior", None),
-            "seed": cfg.seed,
-            "num_params": algo.num_params,
-            "update": update,
-            "train_minutes": train_s / 60,
-            "mi_nats": r.mi_nats,
-            "mi_stderr": r.mi_stderr,
-            "phi": r.phi,
-            "ms_per_update": ms,
-            "machine": machine,
-            "jax": jax.__version__,
-        }
-        print(json.dumps(line), flush=True)
-        with open(args.out, "a") as f:
-            f.write(json.dumps(line) + "\n")
+        line = curve_line(cfg, args.pipeline, args.label, args.overrides, update, train_s, r, ms)
+        append_line(args.out, {**line, "num_params": algo.num_params})
 
     state = jax.jit(algo.init)(jax.random.PRNGKey(cfg.seed))
     record(0, 0.0, state, None)
