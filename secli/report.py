@@ -180,7 +180,8 @@ def _grid(groups: list[Group], sep: str = " ") -> tuple[list[str], list[list[str
 
 
 def _cell(g: Group, sep: str) -> str:
-    text = f"{g.mean:.2f} ± {g.std:.2f} ({g.seeds})"
+    spread = f" ± {g.std:.2f}" if g.runs > 1 else ""  # one run has no spread to show
+    text = f"{g.mean:.2f}{spread} ({g.seeds})"
     return text if g.paper_mean is None else f"{text}{sep}[{g.paper_mean:.1f} ± {g.paper_std:.1f}]"
 
 

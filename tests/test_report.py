@@ -72,7 +72,7 @@ def test_current_posterior_and_baselines_are_separate_groups(tmp_path: Path) -> 
     assert groups[1].paper_mean is None and groups[2].paper_mean == 0.2
     markdown = to_markdown(groups)
     assert f"| domain | {OURS} | {CURRENT} | vic |" in markdown
-    assert "| qr_pnp | 7.00 ± 0.00 (1) [6.0 ± 0.2] | – | – |" in markdown
+    assert "| qr_pnp | 7.00 (1) [6.0 ± 0.2] | – | – |" in markdown
 
 
 def test_shared_seed_is_warned(tmp_path: Path) -> None:
