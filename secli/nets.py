@@ -55,12 +55,15 @@ def init_mlp(key: jax.Array, spec: MLPSpec, out_scale: float = 1.0) -> jax.Array
     return jnp.concatenate(parts)
 
 
-def scale_input_rows(
-    spec: MLPSpec, flat: jax.Array, start: int, stop: int, gain: float
+def init_policy(
+    key: jax.Array, spec: MLPSpec, skill_inputs: int, out_scale: float, skill_gain: float
 ) -> jax.Array:
-    """`flat` with the first layer's weights on inputs start..stop-1 multiplied by `gain`."""
-    out = spec.sizes[1]
-    return flat.at[start * out : stop * out].multiply(gain)
+    """An initial skill-conditioned policy [num_params]: `init_mlp` with the output layer scaled by
+    `out_scale` and the first layer's weights on the last `skill_inputs` inputs (the skill or
+    goal, after the observation) multiplied by `skill_gain`."""
+    flat = init_mlp(key, spec, out_scale=out_scale)
+    out, start = spec.sizes[1], spec.sizes[0] - skill_inputs
+    return flat.at[start * out : spec.sizes[0] * out].multiply(skill_gain)
 
 
 def mlp_apply(spec: MLPSpec, flat: jax.Array, x: jax.Array) -> jax.Array:

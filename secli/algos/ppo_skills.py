@@ -20,7 +20,7 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from secli.nets import MLPSpec, init_mlp, mlp_apply, scale_input_rows
+from secli.nets import MLPSpec, init_policy, mlp_apply
 from secli.rl.ppo import Learner, Params, PPOSettings, Transition
 from secli.skillset import Normalizer, entropy_z, fit_normalizer
 
@@ -95,14 +95,9 @@ class PPOSkills:
     def init(self, key: jax.Array) -> SkillsState:
         """Random policy π0 (drawn as Skillset Empowerment's), fresh value function and extra."""
         k_norm, k_pi, k_ppo, k_extra = jax.random.split(key, 4)
-        pi0 = init_mlp(k_pi, self.policy_spec, out_scale=self.hp.policy_init_scale)
-        obs_size = self.env.observation_size  # inputs: [norm(obs), c(z)]
-        pi0 = scale_input_rows(
-            self.policy_spec,
-            pi0,
-            obs_size,
-            obs_size + self.condition_size,
-            self.hp.policy_skill_gain,
+        hp = self.hp
+        pi0 = init_policy(  # inputs: [norm(obs), c(z)]
+            k_pi, self.policy_spec, self.condition_size, hp.policy_init_scale, hp.policy_skill_gain
         )
         policy, policy_opt = self.learner.init(k_ppo, actor=pi0)
         norm = fit_normalizer(k_norm, self.env, self.env_params, self.hp.normalizer_samples)

@@ -53,9 +53,9 @@ from secli.nets import (
     MLPSpec,
     coordinates,
     init_mlp,
+    init_policy,
     mlp_apply,
     mlp_apply_perturbed,
-    scale_input_rows,
 )
 from secli.skillset import LOG2, Normalizer, entropy_z, fit_normalizer, rollout, sample_noise
 
@@ -148,10 +148,8 @@ class SkillsetEmpowerment:
         hp = self.hp
         k_norm, k_pi, k_mu, k_lam, k_psi, k_q = jax.random.split(key, 6)
         norm = fit_normalizer(k_norm, self.env, self.env_params, hp.normalizer_samples)
-        pi0 = init_mlp(k_pi, self.policy_spec, out_scale=hp.policy_init_scale)
-        obs_size = self.policy_spec.sizes[0] - hp.skill_dim  # inputs: [norm(obs), z]
-        pi0 = scale_input_rows(
-            self.policy_spec, pi0, obs_size, obs_size + hp.skill_dim, hp.policy_skill_gain
+        pi0 = init_policy(  # inputs: [norm(obs), z]
+            k_pi, self.policy_spec, hp.skill_dim, hp.policy_init_scale, hp.policy_skill_gain
         )
         # Actors start with a zero output layer; their output biases are the initial skillset.
         lam = init_mlp(k_lam, self.lam_spec, out_scale=0.0).at[-self.num_params :].set(pi0)
