@@ -36,10 +36,6 @@ def matmul_flops_per_s(n: int = 1024, repeats: int = 10) -> float:
     return 2 * n**3 / statistics.median(times)
 
 
-def _macs(spec: Any) -> int:
-    return sum(i * o for i, o in zip(spec.sizes[:-1], spec.sizes[1:], strict=True))
-
-
 def update_flops(algo: Any) -> float:
     """Matrix-multiply FLOPs (2 per multiply-add) of one Skillset Empowerment update.
 
@@ -49,12 +45,13 @@ def update_flops(algo: Any) -> float:
     critics and environment are left out (each under 1 % on four_rooms_nav).
     """
     hp, p, n = algo.hp, algo.num_params, algo.horizon
-    batch, post_macs = hp.batch, _macs(algo.post_spec)
-    rollouts = n * (2 * p + 3) * batch * _macs(algo.policy_spec)
+    batch, post_macs = hp.batch, algo.post_spec.macs
+    rollouts = n * (2 * p + 3) * batch * algo.policy_spec.macs
     base = (1 + 3 * hp.posterior_steps) * batch * post_macs
     candidates = (2 * p + 2) * batch * post_macs
     if hp.posterior == "candidate" and hp.candidate_fit == "head":
-        head_macs = algo.post_spec.sizes[-2] * algo.post_spec.sizes[-1]
+        spec = algo.post_spec  # the head: (hidden + 1)·2d weights and biases
+        head_macs = spec.num_params - spec.split_head()[1] - spec.out_size
         candidates += (2 * p + 2) * batch * head_macs * (1 + 3 * hp.candidate_steps)
     elif hp.posterior == "candidate":
         candidates *= 1 + 3 * hp.candidate_steps

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import importlib.util
 import math
 import shlex
 from collections.abc import Callable, Iterator
@@ -85,6 +86,7 @@ def envs() -> None:
     Example: secli envs
     """
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
 
     from secli.envs import env_class, list_envs
@@ -93,15 +95,17 @@ def envs() -> None:
     for column in ("id", "obs size", "actions", "underlying", "n", "stochastic"):
         table.add_column(column, no_wrap=column == "id")
     for env_id in list_envs():
-        env = env_class(env_id)()
-        kind = "discrete" if env.discrete_actions else "continuous"
+        cls = env_class(env_id)  # class attributes only: an env whose extra is missing still lists
+        kind = "discrete" if cls.discrete_actions else "continuous"
+        missing = [e for e in cls.extras if importlib.util.find_spec(e) is None]
+        note = f" [needs: pip install -e '.[{','.join(missing)}]']" if missing else ""
         table.add_row(
             env_id,
-            str(env.observation_size),
-            f"{env.action_size} {kind}",
-            str(env.underlying_size),
-            str(env.horizon),
-            env.stochastic,
+            str(cls.observation_size),
+            f"{cls.action_size} {kind}",
+            str(cls.underlying_size),
+            str(cls.Params().horizon),
+            escape(cls.stochastic + note),
         )
     Console().print(table)
 

@@ -118,6 +118,16 @@ class _SkillsetForm(MethodConfig):
         gt=0,
     )
     sigma0: float = param(0.1, "Std of the policy's Gaussian action noise (fixed).", gt=0)
+    net: str = param(
+        "mlp",
+        "Network of the policy and posteriors: an MLP over the observation, or (envs that"
+        " declare an image_shape) a 1x1 convolution, spatial soft-argmax keypoints and an MLP.",
+        choices=("mlp", "keypoint"),
+    )
+    keypoint_maps: int = param(2, "Feature maps (= keypoints) of a keypoint network.", ge=1)
+    keypoint_sharpness: float = param(
+        10.0, "Inverse temperature of a keypoint network's spatial softmax.", gt=0
+    )
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -280,6 +290,13 @@ class EvalConfig:
 
     samples: int = param(8192, "Monte Carlo samples per empowerment estimate.", ge=16)
     repeats: int = param(5, "Independent repeats of the estimate (for its spread).", ge=1)
+    posterior_net: str = param(
+        "auto",
+        "Network of the fresh evaluation posterior: keypoint on envs that declare an"
+        " image_shape (auto), else mlp; the same for every method.",
+        choices=("auto", "mlp", "keypoint"),
+    )
+    keypoint_maps: int = param(4, "Feature maps of a keypoint evaluation posterior.", ge=1)
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -342,10 +359,26 @@ class PipelineConfig:
 
     def problems(self) -> Iterator[tuple[str, str]]:
         """(field, message) for each rule that ties sections together."""
+        from secli.envs import env_class
         from secli.tasks import resolve_task, tasks_of
 
-        if self.env.id == "ant" and importlib.util.find_spec("brax") is None:
-            yield "env.id", "ant needs the optional brax extra: pip install -e '.[brax]'"
+        for extra in env_class(self.env.id).extras:
+            if importlib.util.find_spec(extra) is None:
+                yield (
+                    "env.id",
+                    f"{self.env.id} needs the optional {extra} extra: pip install -e '.[{extra}]'",
+                )
+        if env_class(self.env.id).image_shape is None:
+            for path, value in (
+                ("method.net", getattr(self.method, "net", "mlp")),
+                ("eval.posterior_net", self.eval.posterior_net),
+            ):
+                if value == "keypoint":
+                    yield (
+                        path,
+                        f"keypoint networks read images; {self.env.id} declares no image_shape"
+                        " (use mlp)",
+                    )
         if self.method.id == "rig" and self.env.id not in ("qr_nav", "qr_pnp"):
             yield (
                 "method.id",

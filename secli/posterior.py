@@ -21,7 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from secli.nets import MLPSpec, init_mlp, mlp_apply
+from secli.nets import MLPSpec, Net, keypoint_spec
 from secli.skillset import LOG2
 
 LOG_STD_MIN, LOG_STD_MAX = -7.0, 1.0
@@ -35,29 +35,40 @@ _MARGINAL_RAW = float(
 )
 
 
-def posterior_spec(input_size: int, skill_dim: int, hidden: tuple[int, ...]) -> MLPSpec:
-    """MLP spec of a posterior over `input_size` inputs (normalised s_n plus conditioning)."""
-    return MLPSpec((input_size, *hidden, 2 * skill_dim), "relu")
+def posterior_spec(
+    input_size: int,
+    skill_dim: int,
+    hidden: tuple[int, ...],
+    image: tuple[tuple[int, int, int], int, float] | None = None,
+) -> Net:
+    """Spec of a posterior over `input_size` inputs (normalised s_n plus conditioning): an MLP,
+    or with `image` = (image_shape, maps, sharpness) a keypoint network (`secli.nets`) over the
+    image and any inputs after it."""
+    if image is None:
+        return MLPSpec((input_size, *hidden, 2 * skill_dim), "relu")
+    shape, maps, sharpness = image
+    extra = input_size - int(np.prod(shape))
+    return keypoint_spec(shape, maps, extra, hidden, 2 * skill_dim, "relu", sharpness)
 
 
-def init_posterior(key: jax.Array, spec: MLPSpec) -> jax.Array:
+def init_posterior(key: jax.Array, spec: Net) -> jax.Array:
     """A fresh posterior [num_params]: small output weights, log-std bias at the marginal's.
 
     It starts near N(0, 1/3) per skill dimension, the Gaussian closest to u ~ U[-1, 1].
     """
-    d = spec.sizes[-1] // 2
-    return init_mlp(key, spec, out_scale=0.1).at[-d:].set(_MARGINAL_RAW)
+    d = spec.out_size // 2
+    return spec.init(key, out_scale=0.1).at[-d:].set(_MARGINAL_RAW)
 
 
-def log_prob(spec: MLPSpec, psi: jax.Array, x: jax.Array, u: jax.Array) -> jax.Array:
+def log_prob(spec: Net, psi: jax.Array, x: jax.Array, u: jax.Array) -> jax.Array:
     """log N(u; m(x), s(x)²) summed over skill dimensions: x [..., in], u [..., d] -> [...]."""
-    return _gaussian_log_prob(mlp_apply(spec, psi, x), u)
+    return _gaussian_log_prob(spec.apply(psi, x), u)
 
 
-def gaussian(spec: MLPSpec, psi: jax.Array, x: jax.Array) -> tuple[jax.Array, jax.Array]:
+def gaussian(spec: Net, psi: jax.Array, x: jax.Array) -> tuple[jax.Array, jax.Array]:
     """The posterior's Gaussian over the unit skill u: (mean, log-std), each [..., d], from x
     [..., in]."""
-    return _mean_log_std(mlp_apply(spec, psi, x))
+    return _mean_log_std(spec.apply(psi, x))
 
 
 def _mean_log_std(out: jax.Array) -> tuple[jax.Array, jax.Array]:
@@ -73,18 +84,18 @@ def _gaussian_log_prob(out: jax.Array, u: jax.Array) -> jax.Array:
     return jnp.sum(-0.5 * z**2 - log_std - _HALF_LOG_2PI, axis=-1)
 
 
-def split_head(spec: MLPSpec, psi: jax.Array) -> tuple[MLPSpec, jax.Array, jax.Array]:
+def split_head(spec: Net, psi: jax.Array) -> tuple[Net, jax.Array, jax.Array]:
     """Split a posterior into its trunk (all hidden layers) and its linear output head.
 
     Returns (trunk spec, trunk params, head params [(hidden + 1) · 2d]); see `features`.
     """
-    offset, _, _ = spec.layers()[-1]
-    return MLPSpec(spec.sizes[:-1], spec.activation), psi[:offset], psi[offset:]
+    trunk, offset = spec.split_head()
+    return trunk, psi[:offset], psi[offset:]
 
 
-def features(trunk: MLPSpec, params: jax.Array, x: jax.Array) -> jax.Array:
+def features(trunk: Net, params: jax.Array, x: jax.Array) -> jax.Array:
     """The last hidden layer's activations [..., hidden] of a trunk from `split_head`."""
-    h = mlp_apply(trunk, params, x)
+    h = trunk.apply(params, x)
     return jnp.tanh(h) if trunk.activation == "tanh" else jax.nn.relu(h)
 
 
@@ -95,13 +106,13 @@ def head_log_prob(head: jax.Array, h: jax.Array, u: jax.Array) -> jax.Array:
     return _gaussian_log_prob(h @ w + b, u)
 
 
-def mi_estimate(spec: MLPSpec, psi: jax.Array, x: jax.Array, u: jax.Array) -> jax.Array:
+def mi_estimate(spec: Net, psi: jax.Array, x: jax.Array, u: jax.Array) -> jax.Array:
     """The variational MI Ĩ in nats (eq. 8) over samples x [N, in], u [N, d]."""
     return jnp.mean(log_prob(spec, psi, x, u)) + u.shape[-1] * LOG2
 
 
 def train_steps(
-    spec: MLPSpec,
+    spec: Net,
     optimizer: optax.GradientTransformation,
     psi: jax.Array,
     opt_state: optax.OptState,
@@ -148,7 +159,7 @@ class FitResult(NamedTuple):
 
 def fit_early_stopping(
     key: jax.Array,
-    spec: MLPSpec,
+    spec: Net,
     x_train: jax.Array,
     u_train: jax.Array,
     x_val: jax.Array,

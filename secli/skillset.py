@@ -16,6 +16,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from secli.nets import MLPSpec, Net, keypoint_spec
+
 LOG2 = float(np.log(2.0))
 
 
@@ -132,6 +134,38 @@ def _scan_steps(
 
     carry = (broadcast(obs0), jax.tree_util.tree_map(broadcast, state0))
     return jax.lax.scan(body, carry, (noise.env_keys, noise.action_eps))
+
+
+def policy_spec(env: Any, hp: Any, condition_size: int) -> Net:
+    """The policy network f_π([obs, condition]) -> action mean of method config `hp`: an MLP over
+    the whole input (`hp.net: mlp`) or a keypoint network over the image with the condition (the
+    skill or goal, `condition_size` values) fed to its head (`keypoint`)."""
+    out = env.action_size
+    if hp.net == "mlp":
+        return MLPSpec((env.observation_size + condition_size, *hp.policy_hidden, out), "tanh")
+    return keypoint_spec(
+        env.image_shape,
+        hp.keypoint_maps,
+        condition_size,
+        hp.policy_hidden,
+        out,
+        "tanh",
+        hp.keypoint_sharpness,
+    )
+
+
+def image_posterior(env: Any, hp: Any) -> tuple[tuple[int, int, int], int, float] | None:
+    """`posterior_spec`'s `image` argument for method config `hp`: None for `net: mlp`."""
+    return None if hp.net == "mlp" else (env.image_shape, hp.keypoint_maps, hp.keypoint_sharpness)
+
+
+def make_normalizer(key: jax.Array, env: Any, env_params: Any, hp: Any) -> Normalizer:
+    """The observation normaliser of method config `hp`: fitted (`fit_normalizer`) for an MLP;
+    the identity for a keypoint network, whose 1x1 convolution needs every pixel on one scale."""
+    if hp.net == "mlp":
+        return fit_normalizer(key, env, env_params, hp.normalizer_samples)
+    size = env.observation_size
+    return Normalizer(jnp.zeros(size, jnp.float32), jnp.ones(size, jnp.float32))
 
 
 def fit_normalizer(key: jax.Array, env: Any, env_params: Any, samples: int) -> Normalizer:

@@ -32,6 +32,22 @@ def test_envs_lists_every_env() -> None:
     assert "continuous" in result.stdout and "discrete" in result.stdout
 
 
+def test_envs_lists_an_env_whose_extra_is_missing(monkeypatch) -> None:
+    """On the core install (no brax) `secli envs` lists ant with the extra it needs."""
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setitem(sys.modules, "brax", None)  # `import brax` now raises ImportError
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name == "brax" else real(name, *a)
+    )
+    monkeypatch.setenv("COLUMNS", "400")  # rich would wrap the note in a narrow table
+    result = runner.invoke(app, ["envs"])
+    assert result.exit_code == 0, result.output
+    ant = next(line for line in result.stdout.splitlines() if " ant " in line)
+    assert "needs: pip install -e '.[brax]'" in ant
+
+
 def test_validate_ok() -> None:
     result = runner.invoke(app, ["validate", str(EXAMPLE)])
     assert result.exit_code == 0, result.output

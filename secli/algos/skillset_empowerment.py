@@ -7,8 +7,8 @@ One update (`update`, one jitted function, no host sync):
    and one pair for φ: (φ̄ ± σ_φ, f_λ(s0, φ̄ ± σ_φ)).  Each candidate rolls out B skills with the
    SAME unit skills u, environment keys and action noise (common random numbers), so the MI
    difference of a pair is not swamped by sampling noise.  A perturbed coordinate is applied as a
-   rank-one correction on the shared weights (`secli.nets.mlp_apply_perturbed`): no |π|×|π|
-   matrix of parameter copies.
+   rank-one correction on the shared weights of an MLP (`secli.nets.apply_perturbed`): no
+   |π|×|π| matrix of parameter copies (a keypoint network, a few hundred weights, uses copies).
 3. Posteriors (eq. 16).  A base posterior q_ψ(z | s_n), persistent across updates, first scores
    the greedy skillset's fresh rollouts (the `mi_train` metric: a held-out training-time bound)
    and then takes `posterior_steps` Adam steps on them.  `posterior: candidate` (the paper):
@@ -51,13 +51,24 @@ from secli import posterior as post
 from secli.evaluate import sample_skillset
 from secli.nets import (
     MLPSpec,
-    coordinates,
+    apply_perturbed,
+    image_stats,
     init_mlp,
     init_policy,
     mlp_apply,
-    mlp_apply_perturbed,
+    painted_keypoints,
+    sprite_pixels,
 )
-from secli.skillset import LOG2, Normalizer, entropy_z, fit_normalizer, rollout, sample_noise
+from secli.skillset import (
+    LOG2,
+    Normalizer,
+    entropy_z,
+    image_posterior,
+    make_normalizer,
+    policy_spec,
+    rollout,
+    sample_noise,
+)
 
 
 def _actor_rate(rate: float, hp: Any) -> Any:
@@ -103,12 +114,14 @@ class SkillsetEmpowerment:
         self.env, self.env_params, self.hp, self.mesh = env, env_params, hp, mesh
         self.horizon = int(env_params.horizon)
         d, obs = hp.skill_dim, env.observation_size
-        self.policy_spec = MLPSpec((obs + d, *hp.policy_hidden, env.action_size), "tanh")
+        self.policy_spec = policy_spec(env, hp, d)
         self.num_params = self.policy_spec.num_params
-        self.coords = coordinates(self.policy_spec)
+        # Candidates' keypoints from the env's layers (no rendering): see `_layered_features`.
+        self.layered = hp.net == "keypoint" and env.sprite_shape is not None
         self.mu_spec = MLPSpec((obs, *hp.actor_hidden, 1), "tanh")
         self.lam_spec = MLPSpec((obs + 1, *hp.actor_hidden, self.num_params), "tanh")
-        self.post_spec = post.posterior_spec(obs, d, hp.posterior_hidden)  # input: normalised s_n
+        # input: normalised s_n
+        self.post_spec = post.posterior_spec(obs, d, hp.posterior_hidden, image_posterior(env, hp))
         self.critic_spec = MLPSpec((1, *hp.critic_hidden, 1), "tanh")
         self.post_opt = optax.adam(hp.posterior_lr)
         self.lam_opt = optax.adam(_actor_rate(hp.actor_lr, hp))
@@ -140,14 +153,14 @@ class SkillsetEmpowerment:
 
     def policy_mean(self, pi: jax.Array, norm: Normalizer, obs: jax.Array, z: jax.Array):
         """f_π(s, z): action means [..., action_size] for obs [..., obs_size], z [..., d]."""
-        return mlp_apply(self.policy_spec, pi, jnp.concatenate([norm(obs), z], axis=-1))
+        return self.policy_spec.apply(pi, jnp.concatenate([norm(obs), z], axis=-1))
 
     # ------------------------------------------------------------------------------------- init
     def init(self, key: jax.Array) -> SEState:
         """Initial state: random policy π0, φ = phi_init, fresh posteriors and zero critics."""
         hp = self.hp
         k_norm, k_pi, k_mu, k_lam, k_psi, k_q = jax.random.split(key, 6)
-        norm = fit_normalizer(k_norm, self.env, self.env_params, hp.normalizer_samples)
+        norm = make_normalizer(k_norm, self.env, self.env_params, hp)
         pi0 = init_policy(  # inputs: [norm(obs), z]
             k_pi, self.policy_spec, hp.skill_dim, hp.policy_init_scale, hp.policy_skill_gain
         )
@@ -301,8 +314,11 @@ class SkillsetEmpowerment:
         )
         # π candidates (i, ±σ_p) for every coordinate i, and their targets (eq. 17).
         targets = self._coordinate_targets(pi, norm, psi, z, noise)  # [p, 2]
-        if hp.posterior == "candidate":
-            targets_phi = self._candidate_scores(psi, x_phi, u)
+        if hp.posterior == "candidate" and hp.candidate_fit == "full":
+            targets_phi = self._full_scores(psi, x_phi, u)
+        elif hp.posterior == "candidate":
+            trunk, trunk_params, head = post.split_head(self.post_spec, psi)
+            targets_phi = self._head_scores(head, post.features(trunk, trunk_params, x_phi), u)
         else:
             targets_phi = jax.vmap(lambda x: post.mi_estimate(self.post_spec, psi, x, u))(x_phi)
 
@@ -370,21 +386,44 @@ class SkillsetEmpowerment:
     def _pair_targets(self, coords, pi, norm, psi, z, noise) -> jax.Array:
         """Targets [k, 2] of the pairs of coordinates `coords` [k] (see `_coordinate_targets`)."""
         hp, u, k = self.hp, noise.u, coords.shape[0]
-        index = jnp.concatenate([coords, coords])
-        delta = jnp.concatenate([jnp.full(k, hp.perturb_std), jnp.full(k, -hp.perturb_std)])
-        x = norm(self._candidate_rollouts(pi, norm, index, delta, z, noise))  # [2k, B, obs]
-        pair = jnp.stack([x[:k], x[k:]], 1)  # [k, 2, B, obs]
+        if hp.posterior == "candidate" and hp.candidate_fit == "full":
+            x = norm(self._candidate_rollouts(pi, norm, coords, z, noise))  # [2k, B, obs]
+            pair = jnp.stack([x[:k], x[k:]], 1)  # [k, 2, B, obs]
+            return jax.vmap(self._full_scores, (None, 0, None))(psi, pair, u)
+        _, _, head = post.split_head(self.post_spec, psi)
+        h = self._candidate_features(pi, norm, psi, coords, z, noise)  # [2k, B, hidden]
+        pair = jnp.stack([h[:k], h[k:]], 1)  # [k, 2, B, hidden]
         if hp.posterior == "candidate":
-            return jax.vmap(self._candidate_scores, (None, 0, None))(psi, pair, u)
-        return jax.vmap(jax.vmap(lambda x: post.mi_estimate(self.post_spec, psi, x, u)))(pair)
+            return jax.vmap(self._head_scores, (None, 0, None))(head, pair, u)
+        d = u.shape[-1]
+        return jnp.mean(post.head_log_prob(head, pair, u), axis=-1) + d * LOG2
 
-    def _candidate_rollouts(self, pi, norm, index, delta, z, noise) -> jax.Array:
-        """s_n [C, B, obs] of the C one-coordinate perturbations (index [C], delta [C]) of π.
+    def _candidates(self, coords: jax.Array) -> tuple[jax.Array, jax.Array]:
+        """(index, delta) [2k] of the antithetic candidates π̄ + σ_p·e_i, then π̄ - σ_p·e_i."""
+        k, std = coords.shape[0], self.hp.perturb_std
+        delta = jnp.concatenate([jnp.full(k, std), jnp.full(k, -std)])
+        return jnp.concatenate([coords, coords]), delta
+
+    def _candidate_features(self, pi, norm, psi, coords, z, noise) -> jax.Array:
+        """The base posterior's last hidden features [2k, B, hidden] of the s_n of every
+        candidate of `_candidates(coords)`: from its painted layers when the env declares them
+        and both networks are keypoint networks (`_layered_features`), else from the rendered
+        observations."""
+        if self.layered:
+            return self._layered_features(pi, psi, coords, z, noise)
+        trunk, trunk_params, _ = post.split_head(self.post_spec, psi)
+        x = norm(self._candidate_rollouts(pi, norm, coords, z, noise))
+        return post.features(trunk, trunk_params, x)
+
+    def _candidate_rollouts(self, pi, norm, coords, z, noise) -> jax.Array:
+        """s_n [2k, B, obs] of the candidates `_candidates(coords)`, rendered.
 
         Candidates are rolled out `candidate_chunk` at a time (`lax.map`), so each chunk's
         activations stay in cache; the result does not depend on the chunk size.
         """
-        hp, count = self.hp, index.shape[0]
+        hp = self.hp
+        index, delta = self._candidates(coords)
+        count = index.shape[0]
         chunk = min(hp.candidate_chunk, count)
         pad = -count % chunk
         index = jnp.concatenate([index, jnp.zeros(pad, index.dtype)]).reshape(-1, chunk)
@@ -397,38 +436,105 @@ class SkillsetEmpowerment:
                 x = jnp.concatenate(
                     [norm(obs), jnp.broadcast_to(z, obs.shape[:2] + z.shape[1:])], -1
                 )
-                return mlp_apply_perturbed(self.policy_spec, pi, self.coords, idx, dlt, x)
+                return apply_perturbed(self.policy_spec, pi, idx, dlt, x)
 
             return rollout(self.env, self.env_params, actions, noise, hp.sigma0, chunk)[0]
 
         obs = jax.lax.map(one_chunk, (index, delta))
         return obs.reshape((-1,) + obs.shape[2:])[:count]
 
-    def _candidate_scores(self, psi: jax.Array, pair_x: jax.Array, u: jax.Array) -> jax.Array:
-        """Fit a posterior to each candidate of an antithetic pair and score it (eqs. 16–17).
+    def _layered_features(self, pi, psi, coords, z, noise) -> jax.Array:
+        """`_candidate_features` without rendering a candidate's observation.
 
-        Each candidate's posterior starts from the base posterior `psi` and is fitted by
+        Candidates share each step's background (common random numbers), so its soft-argmax
+        sums are computed once per step and skill for each distinct convolution — the greedy
+        one and the 2·|conv| that perturb one of its weights — and each candidate's keypoints
+        are those sums corrected at its sprites' pixels (`secli.nets.painted_keypoints`).  The
+        policy head of candidate c runs on the shared weights with a rank-one correction.
+        Equal to the rendered path up to float rounding (tests/test_nets.py).
+        """
+        env, p, spec, hp = self.env, self.env_params, self.policy_spec, self.hp
+        index, delta = self._candidates(coords)
+        conv_size = spec.conv_params
+        eye = hp.perturb_std * jnp.eye(conv_size)
+        convs = jnp.concatenate([pi[None, :conv_size], pi[:conv_size] + eye, pi[:conv_size] - eye])
+        variant = jnp.where(index < conv_size, 1 + index + conv_size * (delta < 0), 0)  # [C]
+        backgrounds = jax.vmap(jax.vmap(lambda k: env.background(k, p)))(noise.env_keys)
+        stats = jax.vmap(lambda w: image_stats(spec, w, backgrounds))(convs)  # [V, n, B, ...]
+        obs0, state0 = env.reset(jax.random.PRNGKey(0), p)
+        count, batch = index.shape[0], noise.u.shape[0]
+
+        def painted(net, conv, stats_b, state):  # one skill's keypoints after a step
+            sprites = env.sprites(state, p)
+            rows, cols = sprite_pixels(sprites.cells, env.sprite_shape)
+            under = stats_b.logits[rows, cols]  # [S, h, w, K]
+            return painted_keypoints(
+                net, conv, stats_b, under, sprites.cells, sprites.colours, env.sprite_shape
+            )
+
+        def policy_keypoints(stats_t, state):  # stats_t [V, B, ...], state [C, B] -> [C, B, 2K]
+            def one(v, state_c):
+                stats_v = jax.tree.map(lambda a: a[v], stats_t)
+                return jax.vmap(painted, (None, None, 0, 0))(spec, convs[v], stats_v, state_c)
+
+            return jax.vmap(one)(variant, state)
+
+        head_index = jnp.maximum(index - conv_size, 0)
+        head_delta = jnp.where(index >= conv_size, delta, 0.0)
+        zc = jnp.broadcast_to(z, (count,) + z.shape)
+        transition = jax.vmap(jax.vmap(env.transition, (0, 0, 0, None)), (None, 0, 0, None))
+
+        def body(carry, xs):
+            keypoints, state = carry
+            keys, eps, stats_t = xs
+            x = jnp.concatenate([keypoints, zc], -1)
+            mean = apply_perturbed(spec.head, pi[conv_size:], head_index, head_delta, x)
+            state = transition(keys, state, mean + hp.sigma0 * eps, p)
+            return (policy_keypoints(stats_t, state), state), None
+
+        start = jax.vmap(lambda w: spec.keypoints(w, obs0))(convs)[variant]  # [C, 2K]
+        carry = (
+            jnp.broadcast_to(start[:, None], (count, batch, start.shape[-1])),
+            jax.tree.map(lambda a: jnp.broadcast_to(a, (count, batch) + a.shape), state0),
+        )
+        steps = (noise.env_keys, noise.action_eps, jax.tree.map(lambda a: a.swapaxes(0, 1), stats))
+        (_, state_n), _ = jax.lax.scan(body, carry, steps)
+
+        # The base posterior's features of every candidate's s_n, on the last step's background.
+        trunk, trunk_params, _ = post.split_head(self.post_spec, psi)
+        conv_q = trunk_params[: trunk.conv_params]
+        stats_q = image_stats(trunk, conv_q, backgrounds[-1])  # [B, ...]
+        keypoints_q = jax.vmap(jax.vmap(painted, (None, None, 0, 0)), (None, None, None, 0))(
+            trunk, conv_q, stats_q, state_n
+        )
+        h = trunk.head.apply(trunk_params[trunk.conv_params :], keypoints_q)
+        return jnp.tanh(h) if trunk.activation == "tanh" else jax.nn.relu(h)
+
+    def _head_scores(self, head0: jax.Array, pair_h: jax.Array, u: jax.Array) -> jax.Array:
+        """Fit a posterior head to each candidate of an antithetic pair and score it (eqs. 16–17).
+
+        Each candidate's posterior is the base posterior with its output layer refitted by
         `candidate_steps` fixed-length gradient steps (`secli.posterior.normalized_descent`) of
-        maximum likelihood on that candidate's own
-        rollouts, which it then scores.  `candidate_fit: head` fits only the output layer over
-        the base posterior's features (a linear-Gaussian head: cheap, and little room to fit
-        sampling noise); `full` fits every weight.  pair_x: normalised s_n [2, B, obs] of the
-        (+, -) candidates; u: unit skills [B, d].  Returns the two candidates' Ĩ [2], nats.
+        maximum likelihood on that candidate's own rollouts, which it then scores: a
+        linear-Gaussian head over the base posterior's features (`candidate_fit: head`; cheap,
+        and little room to fit sampling noise).  pair_h: features [2, B, hidden] of the (+, -)
+        candidates; u: unit skills [B, d].  Returns the two candidates' Ĩ [2], nats.
         """
         steps, lr, d = self.hp.candidate_steps, self.hp.candidate_lr, u.shape[-1]
-        if self.hp.candidate_fit == "head":
-            trunk, trunk_params, head0 = post.split_head(self.post_spec, psi)
 
-            def fit_head(x):
-                h = post.features(trunk, trunk_params, x)
+        def fit_head(h):
+            def loss(head):
+                return -jnp.mean(post.head_log_prob(head, h, u))
 
-                def loss(head):
-                    return -jnp.mean(post.head_log_prob(head, h, u))
+            head = post.normalized_descent(loss, head0, steps, lr)
+            return jnp.mean(post.head_log_prob(head, h, u)) + d * LOG2
 
-                head = post.normalized_descent(loss, head0, steps, lr)
-                return jnp.mean(post.head_log_prob(head, h, u)) + d * LOG2
+        return jax.vmap(fit_head)(pair_h)
 
-            return jax.vmap(fit_head)(pair_x)
+    def _full_scores(self, psi: jax.Array, pair_x: jax.Array, u: jax.Array) -> jax.Array:
+        """`_head_scores` refitting every weight of the base posterior (`candidate_fit: full`)
+        on normalised s_n pair_x [2, B, obs]."""
+        steps, lr = self.hp.candidate_steps, self.hp.candidate_lr
 
         def fit_full(x):
             def loss(p):

@@ -36,8 +36,9 @@ class Ant(Env):
     action_size = 8
     underlying_size = 29
     discrete_actions = False
-    stochastic = "nothing: deterministic physics from one start (needs the brax extra)"
+    stochastic = "nothing: deterministic physics from one start"
     description = "Brax quadruped, 29-dim state with torso position; optional extra [brax]"
+    extras = ("brax",)
 
     class Params(NamedTuple):
         horizon: int = 20

@@ -7,6 +7,15 @@ pure function that can be `jax.jit`-ed and `jax.vmap`-ed:
     obs, state, reward, done, info = env.step(key, state, action, params)
     u = env.underlying(state)          # low-dimensional underlying state, float32 [underlying_size]
 
+An image environment may also declare its observation in layers (`sprite_shape` not None): a
+background drawn from the step's key alone, with sprites painted on it in order, so that
+
+    obs = paint(env.background(key, params), env.sprites(state, params), env.sprite_shape)
+    state = env.transition(key, state, action, params)      # `step` without the observation
+
+hold exactly for every `step`.  Candidate skillsets that share a step's key share its background,
+so image networks compute it once (`secli.nets.painted_keypoints`) instead of once per candidate.
+
 Parameters are a `typing.NamedTuple` whose fields are Python scalars (or tuples of scalars) with
 defaults: the pipeline's `env:` section overrides them by name, so the field names, types and
 defaults of `Params` are the schema the config validator checks.  Every domain has a `horizon`
@@ -19,6 +28,25 @@ from collections.abc import Iterator, Mapping
 from typing import Any, ClassVar, NamedTuple
 
 import jax
+import jax.numpy as jnp
+
+
+class Sprites(NamedTuple):
+    """Rectangles of one `sprite_shape` painted on an image in order (later ones on top)."""
+
+    cells: jax.Array  # int32 [S, 2]: top-left (row, col) of each sprite
+    colours: jax.Array  # float32 [S, C]
+
+
+def paint(background: jax.Array, sprites: Sprites, sprite_shape: tuple[int, int]) -> jax.Array:
+    """`background` [H, W, C] with `sprites` painted in order, flattened row-major: [H·W·C]."""
+    h, w = sprite_shape
+    image = background
+    for s in range(sprites.cells.shape[0]):
+        patch = jnp.broadcast_to(sprites.colours[s], (h, w, background.shape[-1]))
+        cell = sprites.cells[s]
+        image = jax.lax.dynamic_update_slice(image, patch, (cell[0], cell[1], jnp.int32(0)))
+    return image.reshape(-1)
 
 
 class Env:
@@ -37,6 +65,13 @@ class Env:
     discrete_actions: ClassVar[bool]
     stochastic: ClassVar[str]  # one line: what is random in this domain
     description: ClassVar[str]
+    extras: ClassVar[tuple[str, ...]] = ()  # optional extras (= importable packages) it needs
+    # (H, W, C) when the observation is an image flattened row-major over [row, col, channel];
+    # None for a flat vector.  Image networks (`method.net: keypoint`) need it.
+    image_shape: ClassVar[tuple[int, int, int] | None] = None
+    # (h, w) of every sprite when the observation is declared in layers (see the module
+    # docstring): then `background`, `sprites` and `transition` are implemented.
+    sprite_shape: ClassVar[tuple[int, int] | None] = None
 
     def __init__(self, params: NamedTuple | None = None) -> None:
         self._params = params if params is not None else self.Params()
@@ -68,4 +103,16 @@ class Env:
         raise NotImplementedError
 
     def underlying(self, state: Any) -> jax.Array:
+        raise NotImplementedError
+
+    def background(self, key: jax.Array, params: Any = None) -> jax.Array:
+        """The layer of a step's observation drawn from its key alone: float32 [H, W, C]."""
+        raise NotImplementedError
+
+    def sprites(self, state: Any, params: Any = None) -> Sprites:
+        """The state's sprites, painted on the background in order."""
+        raise NotImplementedError
+
+    def transition(self, key: jax.Array, state: Any, action: jax.Array, params: Any = None) -> Any:
+        """The next state of `step` (same key, state, action), without its observation."""
         raise NotImplementedError

@@ -9,6 +9,8 @@ Paper §4.1 and appendix D.3-4.  Choices the paper leaves open (all are `Params`
   underlying state stores these integer cells as float32.  Agent: black (0, 0, 0).  Object
   (pick-and-place): yellow (1, 1, 0).  Draw order: background, object, agent on top (the
   two may overlap).
+- Observations are declared in layers (`secli.envs.base`): the background, then the object and
+  the agent as 2x2 sprites.
 - Background: redrawn every step; each cell is independently coloured with probability
   `qr_density` = 0.5, all coloured cells share ONE colour whose RGB components are each uniform
   in [0.7, 1]; other cells are white (1, 1, 1).  The start observation has a white background.
@@ -33,7 +35,7 @@ from typing import Any, ClassVar, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from secli.envs.base import Env
+from secli.envs.base import Env, Sprites, paint
 
 _AGENT_RGB = (0.0, 0.0, 0.0)
 _OBJECT_RGB = (1.0, 1.0, 0.0)
@@ -59,12 +61,6 @@ def _background(key: jax.Array | None, size: int, density: float) -> jax.Array:
     return jnp.where(mask[:, :, None], colour, jnp.float32(1.0))
 
 
-def _draw(image: jax.Array, cell: jax.Array, rgb: tuple[float, float, float]) -> jax.Array:
-    """Paint a 2x2 square with top-left `cell` (int32 [2]) onto `image` [size, size, 3]."""
-    patch = jnp.broadcast_to(jnp.asarray(rgb, jnp.float32), (2, 2, 3))
-    return jax.lax.dynamic_update_slice(image, patch, (cell[0], cell[1], jnp.int32(0)))
-
-
 def _moves(action: jax.Array, threshold: float) -> jax.Array:
     """Clipped action dims (horizontal, vertical) [2] -> cell move (drow, dcol) int32 [2]."""
     a = jnp.clip(jnp.asarray(action, jnp.float32), -1.0, 1.0)
@@ -77,12 +73,14 @@ class QRNav(Env):
 
     id = "qr_nav"
     observation_size = 3 * 12 * 12
+    image_shape = (12, 12, 3)
     action_size = 2
     underlying_size = 2
     discrete_actions = True
     stochastic = "the background QR pattern and its colour, redrawn after every step"
     description = "grid navigation seen as a 12x12 RGB image with a random QR-code background"
     State = QRNavState
+    sprite_shape = (2, 2)
 
     class Params(NamedTuple):
         horizon: int = 5
@@ -100,7 +98,8 @@ class QRNav(Env):
 
     def __init__(self, params: NamedTuple | None = None) -> None:
         super().__init__(params)
-        self.observation_size = 3 * self.default_params.size**2
+        size = self.default_params.size
+        self.observation_size, self.image_shape = 3 * size**2, (size, size, 3)
 
     @classmethod
     def param_problems(cls, params: Mapping[str, Any]) -> Iterator[tuple[str, str]]:
@@ -122,8 +121,24 @@ class QRNav(Env):
     ) -> tuple[jax.Array, QRNavState, jax.Array, jax.Array, dict]:
         """Move by action float32 [2] (horizontal, vertical); obs float32 [432]."""
         p = self.default_params if params is None else params
-        state = QRNavState(agent=jnp.clip(state.agent + _moves(action, p.threshold), 0, p.size - 2))
+        state = self.transition(key, state, action, p)
         return self._render(key, state, p), state, jnp.float32(0.0), jnp.bool_(False), {}
+
+    def transition(
+        self, key: jax.Array, state: QRNavState, action: jax.Array, params: Params | None = None
+    ) -> QRNavState:
+        """`step`'s next state (key unused: only the background is random)."""
+        p = self.default_params if params is None else params
+        return QRNavState(agent=jnp.clip(state.agent + _moves(action, p.threshold), 0, p.size - 2))
+
+    def background(self, key: jax.Array | None, params: Params | None = None) -> jax.Array:
+        """The step's QR background float32 [size, size, 3]; all white when `key` is None."""
+        p = self.default_params if params is None else params
+        return _background(key, p.size, p.qr_density)
+
+    def sprites(self, state: QRNavState, params: Params | None = None) -> Sprites:
+        """The black 2x2 agent."""
+        return Sprites(state.agent[None], jnp.asarray([_AGENT_RGB], jnp.float32))
 
     def reachable_observation(self, key: jax.Array, params: Params | None = None) -> jax.Array:
         """An observation of a uniformly random reachable state (every cell, fresh background).
@@ -139,9 +154,8 @@ class QRNav(Env):
         """Agent top-left cell (row, col): float32 [2]."""
         return state.agent.astype(jnp.float32)
 
-    def _render(self, key: jax.Array | None, state: QRNavState, p: Params) -> jax.Array:
-        image = _background(key, p.size, p.qr_density)
-        return _draw(image, state.agent, _AGENT_RGB).reshape(-1)
+    def _render(self, key: jax.Array | None, state: Any, p: Any) -> jax.Array:
+        return paint(self.background(key, p), self.sprites(state, p), self.sprite_shape)
 
 
 class QRPnP(QRNav):
@@ -177,18 +191,26 @@ class QRPnP(QRNav):
     ) -> tuple[jax.Array, QRPnPState, jax.Array, jax.Array, dict]:
         """Action float32 [4]: agent (horizontal, vertical), object (horizontal, vertical)."""
         p = self.default_params if params is None else params
+        state = self.transition(key, state, action, p)
+        return self._render(key, state, p), state, jnp.float32(0.0), jnp.bool_(False), {}
+
+    def transition(
+        self, key: jax.Array, state: QRPnPState, action: jax.Array, params: Params | None = None
+    ) -> QRPnPState:
+        """`step`'s next state (key unused: only the background is random)."""
+        p = self.default_params if params is None else params
         near = jnp.sum((state.agent - state.obj) ** 2) <= p.reach**2
         obj_move = jnp.where(near, _moves(action[2:], p.threshold), 0)
-        state = QRPnPState(
+        return QRPnPState(
             agent=jnp.clip(state.agent + _moves(action[:2], p.threshold), 0, p.size - 2),
             obj=jnp.clip(state.obj + obj_move, 0, p.size - 2),
         )
-        return self._render(key, state, p), state, jnp.float32(0.0), jnp.bool_(False), {}
+
+    def sprites(self, state: QRPnPState, params: Params | None = None) -> Sprites:
+        """The yellow 2x2 object, then the black 2x2 agent on top."""
+        colours = jnp.asarray([_OBJECT_RGB, _AGENT_RGB], jnp.float32)
+        return Sprites(jnp.stack([state.obj, state.agent]), colours)
 
     def underlying(self, state: QRPnPState) -> jax.Array:
         """Agent and object top-left cells (agent_row, agent_col, obj_row, obj_col): f32 [4]."""
         return jnp.concatenate([state.agent, state.obj]).astype(jnp.float32)
-
-    def _render(self, key: jax.Array | None, state: QRPnPState, p: Params) -> jax.Array:
-        image = _draw(_background(key, p.size, p.qr_density), state.obj, _OBJECT_RGB)
-        return _draw(image, state.agent, _AGENT_RGB).reshape(-1)
