@@ -21,7 +21,8 @@ import jax
 
 from secli.algos import make_algorithm
 from secli.config import load_pipeline
-from secli.evaluate import EvalSettings, evaluate
+from secli.evaluate import evaluate
+from secli.stages import eval_settings
 
 
 def curve_line(
@@ -48,6 +49,7 @@ def curve_line(
         "train_minutes": train_s / 60,
         "mi_nats": result.mi_nats,
         "mi_stderr": result.mi_stderr,
+        "mi_underlying_nats": getattr(result, "mi_underlying_nats", None),
         "phi": result.phi,
         "ms_per_update": ms_per_update,
         "machine": f"{platform.machine()} {os.cpu_count()} cores, {platform.processor() or 'cpu'}",
@@ -73,7 +75,7 @@ def main() -> None:
     cfg = load_pipeline(args.pipeline, args.overrides)
     env = cfg.env.make()
     algo = make_algorithm(env, env.default_params, cfg.method)
-    settings = EvalSettings(samples=cfg.eval.samples, repeats=cfg.eval.repeats)
+    settings = eval_settings(cfg, env, cfg.eval.samples, cfg.eval.repeats)
 
     def score(state):
         phi, pi = algo.greedy(state)

@@ -1,9 +1,13 @@
-# Skillset Empowerment on qr_pnp (sized for a 2-core CPU).
+# Skillset Empowerment on qr_pnp, a few minutes on a 2-core CPU (the full CPU run is
+# qr_pnp.yaml).
 #
 #   secli run pipelines/qr_pnp_quick.yaml
 #
-# Keys left out take their defaults (secli/config.py); docs/decisions.md explains each choice the
-# paper leaves open.  Not yet benchmarked on this domain: see README "Results".
+# Image-native networks (the paper leaves every architecture open; docs/decisions.md): the policy
+# and the posteriors read the 12x12x3 image through a 1x1 convolution and a spatial soft-argmax
+# (keypoints), so |pi| is a few hundred instead of ~1760 for an MLP over the pixels, and the
+# candidates' keypoints come from the env's layered observation without rendering an image.
+# The MLP design at paper scale is pipelines/qr_pnp_accelerator.yaml.
 
 name: qr_pnp_quick
 seed: 0
@@ -15,21 +19,24 @@ env:
 method:
   id: skillset_empowerment
   skill_dim: 4                  # d (our choice; the paper's QR figures use d = 4)
-  policy_hidden: [4]           # f_pi hidden widths (the paper gives no size)
+  net: keypoint                 # 1x1 conv -> soft-argmax keypoints -> MLP (mlp: over all pixels)
+  keypoint_maps: 2              # the policy's feature maps (keypoints)
+  posterior_keypoint_maps: 8    # the posteriors': one per corner of the RGB cube at init
+  policy_hidden: [16]           # f_pi's MLP over (keypoints, z)
+  posterior_hidden: [16]        # q_psi's MLP over its keypoints
   posterior: candidate          # the paper's candidate posteriors; `current` is the eq. 7 ablation
   batch: 64                     # B skills per candidate per update
   policy_init_scale: 3.0        # initial actions must cross the +-1/3 move thresholds
-  policy_skill_gain: 10.0       # z is 4 of 436 inputs: weight it like the pixels at init (docs/decisions.md)
-  posterior_hidden: [64]        # 432-pixel input; one hidden layer
+  actor_lr_decay: 3000          # cosine-decay the actors' rates over the whole run (docs/decisions.md)
 
 train:
-  updates: 2000
-  checkpoint_every: 200
+  updates: 3000
+  checkpoint_every: 500
   keep: 3
   log_every: 100
 
 eval:
-  samples: 65536                # 432-pixel s_n: with 8192 the fresh posterior read ~0.9 nats low (docs/decisions.md)
+  samples: 16384                # keypoint evaluation posterior (eval.posterior_net: auto)
   repeats: 5
 
 stages: [train, eval]

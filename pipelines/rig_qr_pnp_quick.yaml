@@ -16,9 +16,10 @@ env:
 method:
   id: rig
   skill_dim: 4                  # VAE latent (goal) dimension, as d of the Skillset Empowerment pipeline
-  policy_hidden: [4]            # f_pi hidden widths, as the Skillset Empowerment pipeline
+  policy_hidden: [16]           # f_pi's MLP over (keypoints, goal), as the Skillset Empowerment pipeline
+  net: keypoint                 # image networks, as the Skillset Empowerment pipeline
+  keypoint_maps: 2              # the policy's keypoints, as the Skillset Empowerment pipeline
   policy_init_scale: 3.0        # initial policy, as the Skillset Empowerment pipeline
-  policy_skill_gain: 10.0       # skill (goal) inputs weighted as in the Skillset Empowerment pipeline
   sigma0: 0.1                   # fixed action noise std (PPO does not learn it)
   goal_std: 0.2                 # sigma_g of the latent goal posterior (prior N(0, 1) per dim)
   vae_hidden: [64]              # VAE encoder/decoder hidden widths
@@ -34,7 +35,7 @@ train:
   log_every: 100
 
 eval:
-  samples: 65536                # 432-pixel s_n: with 8192 the fresh posterior read ~0.9 nats low (docs/decisions.md)
+  samples: 16384                # keypoint evaluation posterior, as every QR pipeline
   repeats: 5
 
 stages: [train, eval]

@@ -16,12 +16,14 @@ env:
 method:
   id: vic
   skill_dim: 4                  # d, as the Skillset Empowerment pipeline
-  policy_hidden: [4]            # f_pi hidden widths, as the Skillset Empowerment pipeline
+  policy_hidden: [16]           # f_pi's MLP over (keypoints, goal), as the Skillset Empowerment pipeline
+  net: keypoint                 # image networks, as the Skillset Empowerment pipeline
+  keypoint_maps: 2              # the policy's keypoints, as the Skillset Empowerment pipeline
   policy_init_scale: 3.0        # initial policy, as the Skillset Empowerment pipeline
-  policy_skill_gain: 10.0       # skill (goal) inputs weighted as in the Skillset Empowerment pipeline
   sigma0: 0.1                   # fixed action noise std (PPO does not learn it)
   phi: 0.0                      # fixed skill cube [-1, 1]^d (uniform-prior VIC has no learned size)
-  posterior_hidden: [64]        # q_psi(z | s_n), as the Skillset Empowerment pipeline
+  posterior_hidden: [16]        # q_psi over 8 keypoints, as the Skillset Empowerment pipeline
+  posterior_keypoint_maps: 8    # as the Skillset Empowerment pipeline
   batch: 64                     # skills per update (PPO's parallel episodes)
   policy_lr: 1.0e-3             # PPO Adam rate, swept on four_rooms_nav (docs/decisions.md)
 
@@ -32,7 +34,7 @@ train:
   log_every: 100
 
 eval:
-  samples: 65536                # 432-pixel s_n: with 8192 the fresh posterior read ~0.9 nats low (docs/decisions.md)
+  samples: 16384                # keypoint evaluation posterior, as every QR pipeline
   repeats: 5
 
 stages: [train, eval]

@@ -128,6 +128,11 @@ class _SkillsetForm(MethodConfig):
     keypoint_sharpness: float = param(
         10.0, "Inverse temperature of a keypoint network's spatial softmax.", gt=0
     )
+    posterior_keypoint_maps: int = param(
+        8,
+        "Feature maps of keypoint posteriors (net: keypoint; 8: one per RGB-cube corner).",
+        ge=1,
+    )
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -296,7 +301,9 @@ class EvalConfig:
         " image_shape (auto), else mlp; the same for every method.",
         choices=("auto", "mlp", "keypoint"),
     )
-    keypoint_maps: int = param(4, "Feature maps of a keypoint evaluation posterior.", ge=1)
+    keypoint_maps: int = param(
+        8, "Feature maps of a keypoint evaluation posterior (8: one per RGB-cube corner).", ge=1
+    )
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)

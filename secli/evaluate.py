@@ -39,6 +39,21 @@ class EvalSettings(NamedTuple):
     max_steps: int = 20000
     eval_every: int = 250
     patience: int = 8
+    # A keypoint posterior's (image_shape, maps, sharpness) for image observations; None: an MLP.
+    image: tuple[tuple[int, int, int], int, float] | None = None
+
+
+KEYPOINT_SHARPNESS = 10.0  # the evaluation posterior's, the same for every method
+
+
+def posterior_image(
+    env: Any, net: str = "auto", maps: int = 8
+) -> tuple[tuple[int, int, int], int, float] | None:
+    """`EvalSettings.image` for posterior network `net`: auto is a keypoint posterior with `maps`
+    maps on an env that declares an image_shape, else an MLP (None)."""
+    if net == "auto":
+        net = "mlp" if env.image_shape is None else "keypoint"
+    return None if net == "mlp" else (env.image_shape, maps, KEYPOINT_SHARPNESS)
 
 
 class Samples(NamedTuple):
@@ -79,10 +94,14 @@ def fit_posterior(
 ) -> tuple[Any, jax.Array, Normalizer]:
     """A fresh posterior fitted with early stopping to rollouts obs_n [N, o], u [N, d]: trained on
     the `train` rows, validated on the `val` rows, inputs normalised by the train rows' mean and
-    std.  Returns (its MLPSpec, its parameters, the normaliser)."""
-    norm = Normalizer(obs_n[train].mean(0), jnp.maximum(obs_n[train].std(0), 1e-3))
+    std (a keypoint posterior, `s.image`, reads raw pixels).  Returns (its network spec, its
+    parameters, the normaliser)."""
+    if s.image is None:
+        norm = Normalizer(obs_n[train].mean(0), jnp.maximum(obs_n[train].std(0), 1e-3))
+    else:
+        norm = Normalizer(jnp.zeros(obs_n.shape[1]), jnp.ones(obs_n.shape[1]))
     x = norm(obs_n)
-    spec = post.posterior_spec(x.shape[1], u.shape[1], s.posterior_hidden)
+    spec = post.posterior_spec(x.shape[1], u.shape[1], s.posterior_hidden, s.image)
     fit = post.fit_early_stopping(
         key,
         spec,
@@ -111,13 +130,19 @@ def held_out_mi(key: jax.Array, obs_n: jax.Array, u: jax.Array, s: EvalSettings)
 
 
 class EvalResult(NamedTuple):
-    """Mean and standard error of the held-out Ĩ over repeats, plus the skillset's φ and H(Z)."""
+    """Mean and standard error of the held-out Ĩ over repeats, plus the skillset's φ and H(Z).
+
+    `mi_underlying_*`: the same protocol on the same samples with an MLP posterior on the
+    underlying state s_n (agent / object cells, positions) instead of the observation.
+    """
 
     mi_nats: float
     mi_stderr: float
     per_repeat: list[float]
     phi: float
     h_z_nats: float
+    mi_underlying_nats: float
+    mi_underlying_stderr: float
 
 
 def evaluate(
@@ -138,10 +163,24 @@ def evaluate(
         smp = sample_skillset(
             k_s, env, env_params, policy_mean, phi, settings.samples, sigma0, skill_dim
         )
-        return held_out_mi(k_f, smp.obs_n, smp.u, settings)
+        under = settings._replace(image=None)
+        return held_out_mi(k_f, smp.obs_n, smp.u, settings), held_out_mi(
+            k_f, smp.state_n, smp.u, under
+        )
 
-    values = [float(one(k)) for k in jax.random.split(key, settings.repeats)]
-    stderr = float(np.std(values, ddof=1) / np.sqrt(len(values))) if len(values) > 1 else 0.0
+    pairs = [one(k) for k in jax.random.split(key, settings.repeats)]
+    values = [float(v) for v, _ in pairs]
+    under = [float(v) for _, v in pairs]
     return EvalResult(
-        float(np.mean(values)), stderr, values, float(phi), float(entropy_z(phi, skill_dim))
+        float(np.mean(values)),
+        _stderr(values),
+        values,
+        float(phi),
+        float(entropy_z(phi, skill_dim)),
+        float(np.mean(under)),
+        _stderr(under),
     )
+
+
+def _stderr(values: list[float]) -> float:
+    return float(np.std(values, ddof=1) / np.sqrt(len(values))) if len(values) > 1 else 0.0

@@ -210,11 +210,16 @@ class KeypointSpec(NamedTuple):
         return self.conv_params + offset, rows, out
 
     def init(self, key: jax.Array, out_scale: float = 1.0) -> jax.Array:
-        """Convolution weights N(0, 1/C), the head as `init_mlp`."""
+        """The head as `init_mlp`; convolution weights N(0, 1/C), except that a network with at
+        least one map per corner of the colour cube (maps ≥ 2^C) starts its first 2^C maps on
+        the corners (±1/√C per channel): every contrast direction has a map from the start."""
         k_conv, k_head = jax.random.split(key)
         c = self.image_shape[2]
-        conv = jax.random.normal(k_conv, (self.conv_params,), jnp.float32) / np.sqrt(c)
-        return jnp.concatenate([conv, init_mlp(k_head, self.head, out_scale)])
+        conv = jax.random.normal(k_conv, (c, self.maps), jnp.float32) / np.sqrt(c)
+        if self.maps >= 2**c:
+            bits = (np.arange(2**c)[None, :] >> np.arange(c)[:, None]) & 1  # [C, 2^C]
+            conv = conv.at[:, : 2**c].set((2.0 * bits - 1.0) / np.sqrt(c))
+        return jnp.concatenate([conv.ravel(), init_mlp(k_head, self.head, out_scale)])
 
     def keypoints(self, conv: jax.Array, x: jax.Array) -> jax.Array:
         """Expected (row, col) of each map's spatial softmax, in [-1, 1]: [..., 2·maps], ordered

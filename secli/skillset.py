@@ -156,7 +156,9 @@ def policy_spec(env: Any, hp: Any, condition_size: int) -> Net:
 
 def image_posterior(env: Any, hp: Any) -> tuple[tuple[int, int, int], int, float] | None:
     """`posterior_spec`'s `image` argument for method config `hp`: None for `net: mlp`."""
-    return None if hp.net == "mlp" else (env.image_shape, hp.keypoint_maps, hp.keypoint_sharpness)
+    if hp.net == "mlp":
+        return None
+    return env.image_shape, hp.posterior_keypoint_maps, hp.keypoint_sharpness
 
 
 def make_normalizer(key: jax.Array, env: Any, env_params: Any, hp: Any) -> Normalizer:

@@ -34,7 +34,13 @@ from secli import distributed
 from secli.checkpoint import Checkpoints
 from secli.config import PipelineConfig, config_to_dict, dump_yaml, load_pipeline
 from secli.errors import UserError
-from secli.evaluate import NO_INFORMATION_PER_DIM, EvalSettings, evaluate, sample_skillset
+from secli.evaluate import (
+    NO_INFORMATION_PER_DIM,
+    EvalSettings,
+    evaluate,
+    posterior_image,
+    sample_skillset,
+)
 from secli.jsonl import read_records
 from secli.progress import TrainProgress
 
@@ -344,6 +350,12 @@ def _truncate_metrics(path: Path, upto: int) -> None:
 
 
 # ------------------------------------------------------------------------------------------- eval
+def eval_settings(cfg: PipelineConfig, env: Any, samples: int, repeats: int) -> EvalSettings:
+    """The protocol settings of a run: its `eval` section with `samples` and `repeats`."""
+    image = posterior_image(env, cfg.eval.posterior_net, cfg.eval.keypoint_maps)
+    return EvalSettings(samples=samples, repeats=repeats, image=image)
+
+
 def evaluate_run(
     target: str | Path,
     *,
@@ -369,7 +381,7 @@ def evaluate_run(
     phi, policy_mean = sk.phi, sk.policy_mean
     ckpt_dir = run_dir / CHECKPOINTS
     k_eval, k_export = jax.random.split(jax.random.PRNGKey(seed))
-    settings = EvalSettings(samples=samples, repeats=repeats)
+    settings = eval_settings(cfg, core.env, samples, repeats)
     result = evaluate(
         k_eval, core.env, core.env_params, policy_mean, phi, hp.sigma0, hp.skill_dim, settings
     )
@@ -381,6 +393,9 @@ def evaluate_run(
         "update": step,
         "mi_nats": result.mi_nats,
         "mi_stderr": result.mi_stderr,
+        "mi_underlying_nats": result.mi_underlying_nats,
+        "mi_underlying_stderr": result.mi_underlying_stderr,
+        "posterior_net": "mlp" if settings.image is None else "keypoint",
         "per_repeat": result.per_repeat,
         "skills_approx": math.exp(result.mi_nats),
         "phi": result.phi,

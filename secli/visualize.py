@@ -32,7 +32,7 @@ from matplotlib.patches import Rectangle
 from secli import posterior as post
 from secli.checkpoint import Checkpoints
 from secli.errors import UserError
-from secli.evaluate import EvalSettings, fit_posterior
+from secli.evaluate import EvalSettings, fit_posterior, posterior_image
 from secli.jsonl import read_records
 from secli.skillset import rollout_trajectory, sample_noise
 from secli.stages import CHECKPOINTS, EVALS, METRICS, Skillset, load_skillset
@@ -141,7 +141,7 @@ def _sampler(core: Any, hp: Any, num: int) -> Callable[..., dict[str, jax.Array]
             return algo.policy_mean(pi, state.norm, obs, z[None])
 
         obs, states = rollout_trajectory(env, env_params, mean_action, noise, hp.sigma0)
-        settings = EvalSettings()
+        settings = EvalSettings(image=posterior_image(env))
         n_train = int(num * settings.train_fraction)  # the rest validates: no test split here
         spec, psi, norm = fit_posterior(
             k_fit, obs[-1, :num], u[:num], settings, slice(0, n_train), slice(n_train, num)

@@ -20,9 +20,9 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from secli.nets import MLPSpec, init_policy, mlp_apply
+from secli.nets import init_policy
 from secli.rl.ppo import Learner, Params, PPOSettings, Transition
-from secli.skillset import Normalizer, entropy_z, fit_normalizer
+from secli.skillset import Normalizer, entropy_z, make_normalizer, policy_spec
 
 
 class SkillsState(NamedTuple):
@@ -40,7 +40,7 @@ class PPOSkills:
 
     `hp` needs skill_dim, policy_hidden, policy_init_scale, policy_skill_gain, sigma0, batch,
     policy_lr, ppo_epochs, ppo_minibatches, ppo_clip, gae_lambda, value_hidden,
-    normalizer_samples.
+    normalizer_samples, net, keypoint_maps, keypoint_sharpness, posterior_keypoint_maps.
     """
 
     condition_size: int  # size of c(z)
@@ -49,7 +49,7 @@ class PPOSkills:
         self.env, self.env_params, self.hp = env, env_params, hp
         self.horizon = int(env_params.horizon)
         obs, c = env.observation_size, self.condition_size
-        self.policy_spec = MLPSpec((obs + c, *hp.policy_hidden, env.action_size), "tanh")
+        self.policy_spec = policy_spec(env, hp, c)
         self.num_params = self.policy_spec.num_params
         settings = PPOSettings(
             num_envs=hp.batch,
@@ -69,7 +69,7 @@ class PPOSkills:
             env.action_size,
             settings,
             actor_inputs=obs + c,
-            actor_hidden=hp.policy_hidden,
+            actor_spec=self.policy_spec,
         )
 
     # ------------------------------------------------------------------------ method hooks
@@ -100,7 +100,7 @@ class PPOSkills:
             k_pi, self.policy_spec, self.condition_size, hp.policy_init_scale, hp.policy_skill_gain
         )
         policy, policy_opt = self.learner.init(k_ppo, actor=pi0)
-        norm = fit_normalizer(k_norm, self.env, self.env_params, self.hp.normalizer_samples)
+        norm = make_normalizer(k_norm, self.env, self.env_params, self.hp)
         return SkillsState(policy, policy_opt, self.init_extra(k_extra, norm), norm, jnp.int32(0))
 
     def greedy(self, state: SkillsState) -> tuple[jax.Array, jax.Array]:
@@ -110,7 +110,7 @@ class PPOSkills:
     def policy_mean(self, pi: jax.Array, norm: Normalizer, obs: jax.Array, z: jax.Array):
         """f_π(s, c(z)): action means [..., action_size] for obs [..., obs_size], z [..., d]."""
         c = jnp.broadcast_to(self.condition(norm, z), obs.shape[:-1] + (self.condition_size,))
-        return mlp_apply(self.policy_spec, pi, jnp.concatenate([norm(obs), c], axis=-1))
+        return self.policy_spec.apply(pi, jnp.concatenate([norm(obs), c], axis=-1))
 
     def update(self, state: SkillsState, key: jax.Array) -> tuple[SkillsState, dict]:
         """One update; metrics: phi, h_z, mi_train (nats) and the PPO losses."""

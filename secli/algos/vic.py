@@ -19,7 +19,7 @@ import optax
 
 from secli import posterior as post
 from secli.algos.ppo_skills import PPOSkills, SkillsState
-from secli.skillset import LOG2, Normalizer
+from secli.skillset import LOG2, Normalizer, image_posterior
 
 
 class VIC(PPOSkills):
@@ -30,7 +30,7 @@ class VIC(PPOSkills):
         self.phi_value = hp.phi
         super().__init__(env, env_params, hp)
         self.posterior_spec = post.posterior_spec(
-            env.observation_size, hp.skill_dim, hp.posterior_hidden
+            env.observation_size, hp.skill_dim, hp.posterior_hidden, image_posterior(env, hp)
         )
         self.posterior_opt = optax.adam(hp.posterior_lr)
 

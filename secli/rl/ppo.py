@@ -26,7 +26,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from secli.nets import MLPSpec, init_mlp, mlp_apply
+from secli.nets import MLPSpec, Net, init_mlp, mlp_apply
 
 _HALF_LOG_2PI = 0.5 * float(np.log(2 * np.pi))
 
@@ -104,7 +104,8 @@ class Learner:
 
     The actor sees the first `actor_inputs` observation entries (default all), the value MLP all
     of them, so a value can condition on what the policy must not (e.g. elapsed time).  The
-    actor's hidden widths are `actor_hidden` (default `settings.hidden`, as the value MLP's).
+    actor's hidden widths are `actor_hidden` (default `settings.hidden`, as the value MLP's), or
+    `actor_spec` gives the whole actor network (e.g. a keypoint network).
     """
 
     def __init__(
@@ -114,11 +115,14 @@ class Learner:
         settings: PPOSettings,
         actor_inputs: int | None = None,
         actor_hidden: tuple[int, ...] | None = None,
+        actor_spec: Net | None = None,
     ) -> None:
         self.s = settings
         self.actor_inputs = obs_size if actor_inputs is None else actor_inputs
         hidden = settings.hidden if actor_hidden is None else actor_hidden
-        self.actor_spec = MLPSpec((self.actor_inputs, *hidden, action_size), "tanh")
+        if actor_spec is None:
+            actor_spec = MLPSpec((self.actor_inputs, *hidden, action_size), "tanh")
+        self.actor_spec = actor_spec
         self.critic_spec = MLPSpec((obs_size, *settings.hidden, 1), "tanh")
         self.optimizer = optax.chain(
             optax.clip_by_global_norm(settings.max_grad_norm), optax.adam(settings.learning_rate)
@@ -128,15 +132,15 @@ class Learner:
         """(fresh parameters, optimiser state); `actor` replaces the small random actor."""
         k_a, k_c = jax.random.split(key)
         params = Params(
-            actor=init_mlp(k_a, self.actor_spec, out_scale=0.01) if actor is None else actor,
+            actor=self.actor_spec.init(k_a, out_scale=0.01) if actor is None else actor,
             critic=init_mlp(k_c, self.critic_spec),
-            log_std=jnp.full(self.actor_spec.sizes[-1], self.s.init_log_std, jnp.float32),
+            log_std=jnp.full(self.actor_spec.out_size, self.s.init_log_std, jnp.float32),
         )
         return params, self.optimizer.init(params)
 
     def act(self, params: Params, obs: jax.Array) -> jax.Array:
         """The deterministic (mean) action [..., action_size] for obs [..., obs_size]."""
-        return mlp_apply(self.actor_spec, params.actor, obs[..., : self.actor_inputs])
+        return self.actor_spec.apply(params.actor, obs[..., : self.actor_inputs])
 
     def value(self, params: Params, obs: jax.Array) -> jax.Array:
         """V(obs) [...]."""

@@ -1,0 +1,154 @@
+"""Keypoint networks: the soft-argmax, the painted-layer shortcut and the perturbed candidates."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from secli import posterior as post
+from secli.algos.skillset_empowerment import SkillsetEmpowerment
+from secli.config import load_pipeline
+from secli.envs import make
+from secli.envs.base import paint
+from secli.evaluate import EvalSettings, held_out_mi, posterior_image
+from secli.nets import (
+    apply_perturbed,
+    image_stats,
+    keypoint_spec,
+    painted_keypoints,
+    sprite_pixels,
+)
+
+SMOKE = "pipelines/four_rooms_nav_smoke.yaml"
+
+
+def test_soft_argmax_finds_a_dark_square_at_its_cell() -> None:
+    """One black 2x2 square on white: a map that scores darkness peaks on it."""
+    spec = keypoint_spec((12, 12, 3), 1, 0, (4,), 1, "tanh", sharpness=10.0)
+    conv = jnp.full(3, -3.0)  # logit -90 on white, 0 on black
+    for row, col in [(0, 0), (3, 8), (10, 10), (5, 1)]:
+        image = jnp.ones((12, 12, 3)).at[row : row + 2, col : col + 2].set(0.0)
+        got = spec.keypoints(conv, image.reshape(-1))
+        centre = np.array([row + 0.5, col + 0.5])
+        np.testing.assert_allclose(got, -1.0 + 2.0 * centre / 11, atol=1e-5)
+
+
+@pytest.mark.parametrize("env_id", ["qr_nav", "qr_pnp"])
+def test_painted_keypoints_equal_the_rendered_image(env_id: str) -> None:
+    """The layered shortcut equals the keypoints of the painted observation, overlaps included."""
+    env = make(env_id)
+    spec = keypoint_spec(env.image_shape, 3, 0, (8,), 2, "tanh", 10.0)
+    conv = spec.init(jax.random.PRNGKey(0))[: spec.conv_params]
+    fields = len(env.State._fields)
+
+    def both(key):
+        k_cell, k_near, k_bg = jax.random.split(key, 3)
+        cells = jax.random.randint(k_cell, (fields, 2), 0, 11)
+        if fields == 2:  # pnp: half the time the object sits under or beside the agent
+            near = jnp.clip(cells[1] + jax.random.randint(k_near, (2,), -1, 2), 0, 10)
+            cells = cells.at[0].set(jnp.where(key[0] % 2 == 0, near, cells[0]))
+        sprites = env.sprites(env.State(*cells[::-1]) if fields == 2 else env.State(cells[0]))
+        background = env.background(k_bg)
+        rendered = spec.keypoints(conv, paint(background, sprites, env.sprite_shape))
+        stats = image_stats(spec, conv, background)
+        rows, cols = sprite_pixels(sprites.cells, env.sprite_shape)
+        painted = painted_keypoints(
+            spec,
+            conv,
+            stats,
+            stats.logits[rows, cols],
+            sprites.cells,
+            sprites.colours,
+            env.sprite_shape,
+        )
+        return rendered, painted
+
+    rendered, painted = jax.vmap(both)(jax.random.split(jax.random.PRNGKey(1), 256))
+    np.testing.assert_allclose(painted, rendered, atol=2e-5)
+
+
+def test_env_step_is_the_painted_layers() -> None:
+    """QR's observation is exactly its background with its sprites painted on it."""
+    env = make("qr_pnp")
+    _, state = env.reset(jax.random.PRNGKey(0))
+    key, action = jax.random.PRNGKey(3), jnp.array([1.0, 0.0, 1.0, 0.0])
+    obs, state2, *_ = env.step(key, state, action)
+    for a, b in zip(env.transition(key, state, action), state2, strict=True):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(
+        obs, paint(env.background(key), env.sprites(state2), env.sprite_shape)
+    )
+
+
+def test_keypoint_perturbed_forward_equals_copied_parameters() -> None:
+    spec = keypoint_spec((12, 12, 3), 2, 4, (16,), 2, "tanh", 10.0)
+    flat = spec.init(jax.random.PRNGKey(0))
+    index = jnp.arange(spec.num_params)
+    delta = jnp.linspace(-0.3, 0.3, spec.num_params)
+    x = jax.random.uniform(jax.random.PRNGKey(1), (spec.num_params, 3, 432 + 4))
+    got = apply_perturbed(spec, flat, index, delta, x)
+    want = jax.vmap(lambda i, d, xx: spec.apply(flat.at[i].add(d), xx))(index, delta, x)
+    np.testing.assert_allclose(got, want, atol=1e-5)
+
+
+def _keypoint_algo(env_id: str, *overrides: str) -> SkillsetEmpowerment:
+    keypoint = ["method.net=keypoint", "method.policy_hidden=[6]", "method.posterior_hidden=[5]"]
+    cfg = load_pipeline(
+        SMOKE, [f"env.id={env_id}", "method.skill_dim=2", "method.batch=8", *keypoint, *overrides]
+    )
+    env = cfg.env.make()
+    return SkillsetEmpowerment(env, env.default_params, cfg.method)
+
+
+@pytest.mark.parametrize("env_id", ["qr_nav", "qr_pnp"])
+def test_layered_candidates_equal_rendered_candidates(env_id: str) -> None:
+    """Every candidate's posterior features, convolution weights included, from the painted
+    layers equal those of its rendered rollouts."""
+    algo = _keypoint_algo(env_id)
+    assert algo.layered
+    state = jax.jit(algo.init)(jax.random.PRNGKey(0))
+    phi, pi = algo.greedy(state)
+    noise = algo_noise(algo)
+    z = jnp.exp(phi) * noise.u
+    coords = jnp.arange(algo.num_params)
+    layered = jax.jit(algo._layered_features)(pi, state.psi, coords, z, noise)
+    obs = jax.jit(algo._candidate_rollouts)(pi, state.norm, coords, z, noise)
+    trunk, trunk_params, _ = post.split_head(algo.post_spec, state.psi)
+    rendered = post.features(trunk, trunk_params, state.norm(obs))
+    assert layered.shape == (2 * algo.num_params, 8, 5)
+    np.testing.assert_allclose(layered, rendered, atol=1e-4)
+    # The candidates differ: the perturbed convolution and head weights move some skills.
+    assert float(jnp.abs(layered[: algo.num_params] - layered[algo.num_params :]).max()) > 1e-3
+
+
+def algo_noise(algo: SkillsetEmpowerment):
+    from secli.skillset import sample_noise
+
+    hp = algo.hp
+    return sample_noise(
+        jax.random.PRNGKey(1), hp.batch, hp.skill_dim, algo.horizon, algo.env.action_size
+    )
+
+
+def test_image_posterior_reads_a_skill_written_into_an_image() -> None:
+    """Known answer on images: a black square whose cell encodes z, on a fresh QR background
+    each sample.  The keypoint posterior on the image reads within 0.15 nats of an MLP
+    posterior on the cell itself."""
+    env = make("qr_nav")
+    n = 8192
+    k_u, k_bg, k_fit = jax.random.split(jax.random.PRNGKey(0), 3)
+    u = jax.random.uniform(k_u, (n, 2), minval=-1.0, maxval=1.0)
+    cells = jnp.clip(jnp.floor((u + 1.0) / 2.0 * 11), 0, 10).astype(jnp.int32)  # 11 x 11 cells
+
+    def image(key, cell):
+        return paint(env.background(key), env.sprites(env.State(cell)), env.sprite_shape)
+
+    images = jax.vmap(image)(jax.random.split(k_bg, n), cells)
+    settings = EvalSettings(samples=n, repeats=1)
+    on_cells = float(held_out_mi(k_fit, cells.astype(jnp.float32), u, settings))
+    keypoint = settings._replace(image=posterior_image(env))
+    on_images = float(held_out_mi(k_fit, images, u, keypoint))
+    assert on_cells > 3.0, on_cells  # log 121 - 0.35 ≈ 4.4 at most
+    assert abs(on_images - on_cells) < 0.15, (on_images, on_cells)
