@@ -29,18 +29,20 @@ def main() -> None:
     ap.add_argument("run_dir", type=Path)
     ap.add_argument("--label", default="")
     ap.add_argument("--out", required=True)
+    ap.add_argument("--repeats", type=int, help="evaluation repeats (default: the run's eval)")
     args = ap.parse_args()
     cfg = load_pipeline(args.run_dir / CONFIG)
     wall = {0: 0.0} | {r["update"]: r["wall_s"] for r in read_records(args.run_dir / METRICS)}
     steps = sorted(int(p.name) for p in (args.run_dir / CHECKPOINTS).iterdir() if p.name.isdigit())
     previous = None
     for step in steps:
-        r = evaluate_run(args.run_dir, step=step)
+        r = evaluate_run(args.run_dir, step=step, repeats=args.repeats)
         seconds = wall[max(u for u in wall if u <= step)]  # the last log line at or before it
         ms = None
         if previous is not None and step in wall:
             ms = 1000 * (seconds - wall[previous]) / (step - previous)
-        result = SimpleNamespace(**{k: r[k] for k in ("mi_nats", "mi_stderr", "phi")})
+        keys = ("mi_nats", "mi_stderr", "mi_underlying_nats", "phi")
+        result = SimpleNamespace(**{k: r[k] for k in keys})
         append_line(args.out, curve_line(cfg, cfg.name, args.label, [], step, seconds, result, ms))
         previous = step if step in wall else previous
 

@@ -6,13 +6,13 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 out=benchmarks/results/qr_keypoint.jsonl
 runs=(
-  # label                  pipeline                 budgets (minutes)  overrides
-  "kp-nav-s0|pipelines/qr_nav.yaml|2 5 10 20|"
-  "kp-pnp-s0|pipelines/qr_pnp.yaml|5 10 20 30|"
-  "kp-nav-s1|pipelines/qr_nav.yaml|5 10|seed=1"
-  "kp-nav-s2|pipelines/qr_nav.yaml|5 10|seed=2"
-  "kp-pnp-s1|pipelines/qr_pnp.yaml|30|seed=1"
-  "kp-pnp-s2|pipelines/qr_pnp.yaml|30|seed=2"
+  # label | pipeline | budgets (minutes) | overrides (2 evaluation repeats at each budget)
+  "kp-nav-s0|pipelines/qr_nav.yaml|5 10 20|eval.repeats=2"
+  "kp-pnp-s0|pipelines/qr_pnp.yaml|5 10 20 30|eval.repeats=2"
+  "kp-nav-s1|pipelines/qr_nav.yaml|5 10|seed=1 eval.repeats=2"
+  "kp-nav-s2|pipelines/qr_nav.yaml|5 10|seed=2 eval.repeats=2"
+  "kp-pnp-s1|pipelines/qr_pnp.yaml|30|seed=1 eval.repeats=2"
+  "kp-pnp-s2|pipelines/qr_pnp.yaml|30|seed=2 eval.repeats=2"
 )
 done_already() {  # label, last budget: is that budget recorded?
   python - "$out" "$1" "$2" <<'PY'

@@ -1,4 +1,4 @@
-# Skillset Empowerment on qr_nav, sized for a laptop-class CPU (about 20 minutes of training on
+# Skillset Empowerment on qr_nav, sized for a laptop-class CPU (about 17 minutes of training on
 # a 2-core machine; README "Results" has what it reaches).
 #
 #   secli run pipelines/qr_nav.yaml
@@ -27,11 +27,11 @@ method:
   posterior: candidate          # the paper's candidate posteriors; `current` is the eq. 7 ablation
   batch: 64                     # B skills per candidate per update
   policy_init_scale: 3.0        # initial actions must cross the +-1/3 move thresholds
-  actor_lr_decay: 16000          # cosine-decay the actors' rates over the whole run (docs/decisions.md)
+  actor_lr_decay: 16000         # cosine-decay the actors' rates over the whole run (docs/decisions.md)
 
 train:
   updates: 16000
-  checkpoint_every: 2000
+  checkpoint_every: 4000
   keep: 3
   log_every: 100
 

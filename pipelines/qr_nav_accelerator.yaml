@@ -31,7 +31,7 @@ train:
   log_every: 100
 
 eval:
-  samples: 65536                # 432-pixel s_n: with 8192 an MLP posterior read ~0.9 nats low (docs/decisions.md)
+  samples: 16384                # keypoint evaluation posterior (eval.posterior_net: auto), as every QR pipeline
   repeats: 5
 
 stages: [train, eval]

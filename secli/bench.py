@@ -42,7 +42,9 @@ def update_flops(algo: Any) -> float:
     Counts the policy forward passes of every rollout step ((2|π| + 3)·B skills: the antithetic
     pairs, the greedy skillset and the φ pair), the base posterior's scoring and training (a
     backward pass costs two forward passes), and the candidates' scoring and refits; the actors,
-    critics and environment are left out (each under 1 % on four_rooms_nav).
+    critics and environment are left out (each under 1 % on four_rooms_nav).  For keypoint
+    networks on a layered env the count is that of rendered images, an overstatement: the
+    candidates' keypoints are then computed from shared backgrounds (`secli.nets`).
     """
     hp, p, n = algo.hp, algo.num_params, algo.horizon
     batch, post_macs = hp.batch, algo.post_spec.macs

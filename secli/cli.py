@@ -56,8 +56,8 @@ ForceOpt = Annotated[
     bool,
     typer.Option(
         "--force",
-        help="Start over: delete the run directory's config.yaml, metrics.jsonl, eval.jsonl"
-        " and checkpoints/ first.",
+        help="Start over: delete the run's config.yaml, metrics.jsonl, eval.jsonl,"
+        " checkpoints/, figures/ and hier/ first (only in a directory a secli run wrote).",
     ),
 ]
 
@@ -464,7 +464,10 @@ def _print_eval(r: dict[str, Any]) -> None:
         f"{r['name']} at update {r['update']} ({r['checkpoint']})",
         f"  skillset size   {r['mi_nats']:.3f} ± {r['mi_stderr']:.3f} nats  (held-out; mean ±"
         f" stderr over {r['repeats']} repeats × {r['samples']} samples)",
-        f"                  ≈ {r['skills_approx']:.1f} distinguishable skills (e^MI)",
+        f"                  ≈ {r['skills_approx']:.1f} distinguishable skills (e^MI);"
+        f" posterior: {r['posterior_net']}",
+        f"  underlying      {r['mi_underlying_nats']:.3f} ± {r['mi_underlying_stderr']:.3f} nats"
+        "  (the same protocol, posterior on the underlying state s_n)",
         f"  phi             {r['phi']:.4f}  (skills z in [-{math.exp(r['phi']):.3g},"
         f" {math.exp(r['phi']):.3g}]^{d})",
         f"  H(Z)            {r['h_z_nats']:.3f} nats",

@@ -45,6 +45,8 @@ from secli.jsonl import read_records
 from secli.progress import TrainProgress
 
 CONFIG, METRICS, EVALS, CHECKPOINTS = "config.yaml", "metrics.jsonl", "eval.jsonl", "checkpoints"
+# Everything a run's stages write into its directory by default: what --force replaces.
+RUN_OUTPUTS = (CONFIG, METRICS, CHECKPOINTS, EVALS, "figures", "hier")
 RESUMABLE_SECTIONS = ("train", "eval", "visualize", "hier_policy", "stages")
 """Config sections that do not change the training trajectory: they may change on --resume."""
 
@@ -310,12 +312,30 @@ def _check_run_dir(cfg: PipelineConfig, run_dir: Path, resume: bool, force: bool
             f"{run_dir} already holds a run; pass --resume to continue it"
             " or --force to delete it and start over"
         )
+    elif force:
+        found = [name for name in RUN_OUTPUTS if (run_dir / name).exists()]
+        if found and not _is_secli_run(run_dir):
+            raise UserError(
+                f"{run_dir}: --force deletes only a secli run's files, and {', '.join(found)}"
+                f" here {'is' if len(found) == 1 else 'are'} not one (no valid secli {CONFIG});"
+                " choose another --run-dir or move them away"
+            )
+
+
+def _is_secli_run(run_dir: Path) -> bool:
+    """Whether `run_dir` holds a config.yaml that secli wrote (it loads as a pipeline)."""
+    try:
+        read_run_config(run_dir)
+    except UserError:
+        return False
+    return True
 
 
 def _claim_run_dir(cfg: PipelineConfig, run_dir: Path, force: bool) -> None:
-    """Clear the run directory (`force`: secli's files only); write the resolved config.yaml."""
+    """Clear the run directory (`force`: secli's outputs only, checked by `_check_run_dir`);
+    write the resolved config.yaml."""
     if force:
-        for path in (run_dir / name for name in (CONFIG, METRICS, CHECKPOINTS, EVALS)):
+        for path in (run_dir / name for name in RUN_OUTPUTS):
             if path.is_dir():
                 shutil.rmtree(path)
             elif path.exists():

@@ -17,6 +17,9 @@ runner = CliRunner()
 KEYS = {
     "mi_nats",
     "mi_stderr",
+    "mi_underlying_nats",
+    "mi_underlying_stderr",
+    "posterior_net",
     "per_repeat",
     "skills_approx",
     "phi",

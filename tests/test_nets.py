@@ -12,7 +12,7 @@ from secli.algos.skillset_empowerment import SkillsetEmpowerment
 from secli.config import load_pipeline
 from secli.envs import make
 from secli.envs.base import paint
-from secli.evaluate import EvalSettings, held_out_mi, posterior_image
+from secli.evaluate import EvalSettings, evaluate, held_out_mi, posterior_image
 from secli.nets import (
     apply_perturbed,
     image_stats,
@@ -152,3 +152,31 @@ def test_image_posterior_reads_a_skill_written_into_an_image() -> None:
     on_images = float(held_out_mi(k_fit, images, u, keypoint))
     assert on_cells > 3.0, on_cells  # log 121 - 0.35 ≈ 4.4 at most
     assert abs(on_images - on_cells) < 0.15, (on_images, on_cells)
+
+
+def test_qr_nav_smoke_training_raises_mi_with_keypoint_networks() -> None:
+    """The shipped qr_nav design (keypoint policy and posteriors) learns within seconds."""
+    cfg = load_pipeline("pipelines/qr_nav.yaml", ["method.warm_start_samples=1024"])
+    env = cfg.env.make()
+    algo = SkillsetEmpowerment(env, env.default_params, cfg.method)
+    settings = EvalSettings(
+        samples=4096, repeats=1, max_steps=4000, eval_every=200, image=posterior_image(env)
+    )
+
+    def score(state):
+        phi, pi = algo.greedy(state)
+        policy = lambda o, z: algo.policy_mean(pi, state.norm, o, z[None])  # noqa: E731
+        result = evaluate(
+            jax.random.PRNGKey(7), env, env.default_params, policy, phi, 0.1, 4, settings
+        )
+        return result.mi_nats, result.mi_underlying_nats
+
+    state = jax.jit(algo.init)(jax.random.PRNGKey(0))
+    before, _ = score(state)
+    step = jax.jit(algo.update)
+    for i in range(300):
+        state, _ = step(state, jax.random.PRNGKey(i))
+    after, after_underlying = score(state)
+    print(f"untrained {before:.2f} nats -> trained {after:.2f} (underlying {after_underlying:.2f})")
+    assert after > before + 1.0
+    assert abs(after - after_underlying) < 0.3  # the image posterior misses little

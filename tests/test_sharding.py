@@ -36,26 +36,31 @@ def test_sharded_update_equals_unsharded_with_padding() -> None:
 
         assert len(jax.devices()) == 2
         mesh = jax.make_mesh((2,), ("p",))
-        for mode in ("candidate", "current"):
-            cfg = load_pipeline(
-                "pipelines/four_rooms_nav_smoke.yaml",
-                ["method.policy_hidden=[7]", f"method.posterior={mode}"],
-            )
+        cases = {  # |π| odd in each: one padded coordinate
+            mode: ("four_rooms_nav_smoke", ["method.policy_hidden=[7]", f"method.posterior={mode}"])
+            for mode in ("candidate", "current")
+        }
+        # Keypoint networks on qr_nav, the layered candidates: |π| = 6 + 35 = 41.
+        cases["keypoint"] = ("qr_nav", ["method.policy_hidden=[3]", "method.posterior_hidden=[4]",
+                                        "method.batch=8", "method.warm_start_samples=256"])
+        for name, (pipeline, overrides) in cases.items():
+            cfg = load_pipeline(f"pipelines/{pipeline}.yaml", overrides)
             env = cfg.env.make()
             plain = SkillsetEmpowerment(env, env.default_params, cfg.method)
             sharded = SkillsetEmpowerment(env, env.default_params, cfg.method, mesh)
-            assert plain.num_params % 2 == 1  # 51: one padded coordinate
+            assert plain.num_params % 2 == 1 and plain.layered == (name == "keypoint")
             state = jax.jit(plain.init)(jax.random.PRNGKey(0))
             a, ma = jax.jit(plain.update)(state, jax.random.PRNGKey(1))
             replicated = jax.device_put(state, NamedSharding(mesh, PartitionSpec()))
             b, mb = jax.jit(sharded.update)(replicated, jax.random.PRNGKey(1))
             for x, y in zip(jax.tree.leaves((a, ma)), jax.tree.leaves((b, mb))):
-                np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-5, atol=1e-6)
+                atol = 1e-5 if plain.layered else 1e-6
+                np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-5, atol=atol)
             assert a.critic.params.shape[0] == plain.num_params  # the padding never reaches them
-            print(mode, "ok")
+            print(name, "ok")
         """
     )
-    assert out.split() == ["candidate", "ok", "current", "ok"]
+    assert out.split() == ["candidate", "ok", "current", "ok", "keypoint", "ok"]
 
 
 def test_checkpoints_cross_restore_between_device_counts(tmp_path: Path) -> None:

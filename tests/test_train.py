@@ -133,10 +133,29 @@ def test_refuses_an_existing_run_without_resume_or_force(tmp_path: Path, referen
     [line] = result.stderr.splitlines()
     assert str(run_dir) in line and "--resume" in line and "--force" in line
     (run_dir / "eval.jsonl").write_text("{}\n")
+    (run_dir / "figures").mkdir()
+    (run_dir / "figures" / "h_sn.png").write_bytes(b"stale")
+    (run_dir / "mine.txt").write_text("the user's")
     result = _train(run_dir, "--force", "--set", "train.updates=4")
     assert result.exit_code == 0, result.output
-    assert not (run_dir / "eval.jsonl").exists()
+    assert not (run_dir / "eval.jsonl").exists() and not (run_dir / "figures").exists()
+    assert (run_dir / "mine.txt").read_text() == "the user's"  # not a file secli writes
     assert _steps(run_dir) == [0, 4] and _metrics(run_dir)[-1]["update"] == 4
+
+
+@pytest.mark.parametrize("config", [None, "not: [a, pipeline"])
+def test_force_refuses_a_directory_secli_did_not_write(tmp_path: Path, config) -> None:
+    """--force deletes only a secli run: a user's own checkpoints/ survives, one line, exit 2."""
+    precious = tmp_path / "checkpoints" / "precious_run" / "model.bin"
+    precious.parent.mkdir(parents=True)
+    precious.write_bytes(b"weights")
+    if config is not None:
+        (tmp_path / "config.yaml").write_text(config)
+    result = _train(tmp_path, "--force")
+    assert result.exit_code == 2
+    [line] = result.stderr.splitlines()
+    assert "--force deletes only a secli run's files" in line and "checkpoints" in line
+    assert precious.read_bytes() == b"weights"
 
 
 def test_resume_of_a_finished_run_says_so(reference: Path) -> None:
