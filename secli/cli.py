@@ -365,6 +365,7 @@ def run(
     """
     from secli import stages
     from secli.config import load_pipeline
+    from secli.pipeline import run_pipeline
 
     cfg = load_pipeline(pipeline, overrides or [])
     run_dir = run_dir or stages.default_run_dir(cfg)
@@ -374,7 +375,7 @@ def run(
         printers.get(stage, _print_hier)(result)
 
     with _on_interrupt("run", pipeline, overrides, run_dir):
-        stages.run_pipeline(cfg, run_dir, resume=resume, force=force, report=report)
+        run_pipeline(cfg, run_dir, resume=resume, force=force, report=report)
 
 
 @command

@@ -1,4 +1,6 @@
-"""Pipeline stages as functions of (config, run directory): `train`, `evaluate_run`, `run_pipeline`.
+"""Pipeline stages as functions of (config, run directory): `train`, `evaluate_run`.
+
+`secli.pipeline` runs a pipeline's stages in order; it alone imports every stage.
 
 The stages own all I/O; the JAX core (envs, algos, evaluate) does none.  A run directory holds:
 
@@ -531,35 +533,3 @@ def _export(
         mi_nats=np.float32(record["mi_nats"]),
     )
     return path
-
-
-# --------------------------------------------------------------------------------------- pipeline
-def run_pipeline(
-    cfg: PipelineConfig,
-    run_dir: str | Path,
-    *,
-    resume: bool = False,
-    force: bool = False,
-    console: Console | None = None,
-    report: Callable[[str, Any], None] = lambda stage, result: None,
-) -> None:
-    """Run the stages `cfg.stages` lists, in order; `report(stage, result)` after each.
-
-    Results: train -> `TrainResult`, eval -> the eval record, visualize -> the figure paths,
-    hier_policy -> the summary record (`secli.hier_stage`).
-    """
-    run_dir = Path(run_dir)
-    for stage in cfg.stages:
-        if stage == "train":
-            result: Any = train(cfg, run_dir, resume=resume, force=force, console=console)
-        elif stage == "eval":
-            result = evaluate_run(run_dir, samples=cfg.eval.samples, repeats=cfg.eval.repeats)
-        elif stage == "visualize":
-            from secli.visualize import visualize_run
-
-            result = visualize_run(run_dir)
-        else:
-            from secli.hier_stage import hier_policy_run
-
-            result = hier_policy_run(run_dir)
-        report(stage, result)
