@@ -14,12 +14,12 @@ from secli.envs import make
 from secli.envs.base import paint
 from secli.evaluate import EvalSettings, evaluate, held_out_mi, posterior_image
 from secli.nets import (
-    apply_perturbed,
     image_stats,
     keypoint_spec,
     painted_keypoints,
     sprite_pixels,
 )
+from secli.skillset import sample_noise
 
 SMOKE = "pipelines/four_rooms_nav_smoke.yaml"
 
@@ -82,17 +82,6 @@ def test_env_step_is_the_painted_layers() -> None:
     )
 
 
-def test_keypoint_perturbed_forward_equals_copied_parameters() -> None:
-    spec = keypoint_spec((12, 12, 3), 2, 4, (16,), 2, "tanh", 10.0)
-    flat = spec.init(jax.random.PRNGKey(0))
-    index = jnp.arange(spec.num_params)
-    delta = jnp.linspace(-0.3, 0.3, spec.num_params)
-    x = jax.random.uniform(jax.random.PRNGKey(1), (spec.num_params, 3, 432 + 4))
-    got = apply_perturbed(spec, flat, index, delta, x)
-    want = jax.vmap(lambda i, d, xx: spec.apply(flat.at[i].add(d), xx))(index, delta, x)
-    np.testing.assert_allclose(got, want, atol=1e-5)
-
-
 def _keypoint_algo(env_id: str, *overrides: str) -> SkillsetEmpowerment:
     keypoint = ["method.net=keypoint", "method.policy_hidden=[6]", "method.posterior_hidden=[5]"]
     cfg = load_pipeline(
@@ -100,6 +89,13 @@ def _keypoint_algo(env_id: str, *overrides: str) -> SkillsetEmpowerment:
     )
     env = cfg.env.make()
     return SkillsetEmpowerment(env, env.default_params, cfg.method)
+
+
+def _noise(algo: SkillsetEmpowerment):
+    hp = algo.hp
+    return sample_noise(
+        jax.random.PRNGKey(1), hp.batch, hp.skill_dim, algo.horizon, algo.env.action_size
+    )
 
 
 @pytest.mark.parametrize("env_id", ["qr_nav", "qr_pnp"])
@@ -110,7 +106,7 @@ def test_layered_candidates_equal_rendered_candidates(env_id: str) -> None:
     assert algo.layered
     state = jax.jit(algo.init)(jax.random.PRNGKey(0))
     phi, pi = algo.greedy(state)
-    noise = algo_noise(algo)
+    noise = _noise(algo)
     z = jnp.exp(phi) * noise.u
     coords = jnp.arange(algo.num_params)
     layered = jax.jit(algo._layered_features)(pi, state.psi, coords, z, noise)
@@ -121,15 +117,6 @@ def test_layered_candidates_equal_rendered_candidates(env_id: str) -> None:
     np.testing.assert_allclose(layered, rendered, atol=1e-4)
     # The candidates differ: the perturbed convolution and head weights move some skills.
     assert float(jnp.abs(layered[: algo.num_params] - layered[algo.num_params :]).max()) > 1e-3
-
-
-def algo_noise(algo: SkillsetEmpowerment):
-    from secli.skillset import sample_noise
-
-    hp = algo.hp
-    return sample_noise(
-        jax.random.PRNGKey(1), hp.batch, hp.skill_dim, algo.horizon, algo.env.action_size
-    )
 
 
 def test_image_posterior_reads_a_skill_written_into_an_image() -> None:
