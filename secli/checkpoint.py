@@ -15,6 +15,7 @@ or the last checkpoint may be lost.  Reading never writes into the directory.
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -80,14 +81,47 @@ class Checkpoints:
         try:
             restored = self._manager.restore(update, args=args)
         except Exception as e:  # orbax/tensorstore raise many types for a damaged checkpoint
-            problem = (str(e).strip().splitlines() or [""])[0].rstrip(":")[:200]
-            if "structure" in problem:
-                problem += " (saved by another version of the algorithm?)"
             raise UserError(
                 f"{self.directory / str(update)}: cannot restore checkpoint"
-                f" ({type(e).__name__}: {problem})"
+                f" ({_problem(self.directory / str(update), e)})"
             ) from e
         return restored.state, dict(restored.meta)
+
+    def set_aside_damaged(self, abstract_state: Any, set_aside: Path) -> list[str]:
+        """Move every checkpoint newer than the newest one that restores into `set_aside`: kept
+        for inspection, and out of orbax's way (a later save of its update would be skipped).
+        Returns one line per checkpoint moved; `UserError` if none restores."""
+        notes = []
+        for update in reversed(self.steps()):
+            try:
+                self.restore(abstract_state, update)
+                return notes
+            except UserError as e:
+                set_aside.mkdir(parents=True, exist_ok=True)
+                target = set_aside / str(update)
+                if target.exists():
+                    target = set_aside / f"{update}.{len(list(set_aside.iterdir()))}"
+                shutil.move(self.directory / str(update), target)
+                self.reload()
+                notes.append(f"{e}; moved to {target}")
+        raise UserError(
+            f"{self.directory}: no checkpoint can be restored ({'; '.join(notes) or 'none saved'});"
+            " start over with --force"
+        )
+
+    def reload(self) -> None:
+        """Re-read the saved updates from disk (another process may have changed them)."""
+        self._manager.reload()
+
+    def newest_good(self, abstract_state: Any) -> int | None:
+        """The newest update whose checkpoint restores (reads only), or None."""
+        for update in reversed(self.steps()):
+            try:
+                self.restore(abstract_state, update)
+            except UserError:
+                continue
+            return update
+        return None
 
     def wait(self) -> None:
         """Block until every started save is on disk."""
@@ -102,3 +136,13 @@ class Checkpoints:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _problem(step_dir: Path, error: Exception) -> str:
+    """One line on why the checkpoint in `step_dir` did not restore."""
+    if not (step_dir / "state" / "_METADATA").is_file():
+        return "state/_METADATA is missing: the checkpoint is partial or damaged"
+    problem = (str(error).strip().splitlines() or [""])[0].rstrip(":")[:200]
+    if "structure" in problem:
+        problem += " (saved by another version of the algorithm?)"
+    return f"{type(error).__name__}: {problem}"

@@ -3,7 +3,8 @@
 Heavy libraries (JAX, orbax, matplotlib, and the env modules that import them) are imported inside
 commands only, so `secli --help` stays fast.  To add a command, write a function decorated with
 `@command`: its docstring is the help (end it with an example), a `UserError` it raises becomes
-one `secli: error: ...` line on stderr with exit code 2.
+one `secli: error: ...` line on stderr with exit code 2, and so does an `OSError` (a full or
+read-only disk): work finished before it (checkpoints, printed results) is kept.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import importlib.util
+import logging
 import math
 import shlex
 from collections.abc import Callable, Iterator
@@ -70,10 +72,16 @@ def command(fn: Callable[..., Any] | None = None, *, name: str | None = None) ->
 
     @functools.wraps(fn)
     def run(*args: Any, **kwargs: Any) -> Any:
+        # Library log lines (orbax's, via absl) would precede secli's own one-line messages.
+        logging.getLogger("absl").setLevel(logging.CRITICAL)
         try:
             return fn(*args, **kwargs)
         except UserError as e:
             typer.echo(f"secli: error: {e}", err=True)
+            raise typer.Exit(2) from None
+        except OSError as e:  # a full or read-only disk, a file where a folder should be
+            where = f"{e.filename}: " if e.filename else ""
+            typer.echo(f"secli: error: {where}{e.strerror or e}", err=True)
             raise typer.Exit(2) from None
 
     return app.command(name=name)(run)
@@ -248,7 +256,7 @@ def eval_(
 
     from secli import stages
 
-    record = stages.evaluate_run(
+    stages.evaluate_run(
         checkpoint,
         step=step,
         samples=samples,
@@ -257,11 +265,8 @@ def eval_(
         export=export,
         rep_skills=rep_skills,
         rep_rollouts=rep_rollouts,
+        show=lambda record: typer.echo(json.dumps(record)) if json_output else _print_eval(record),
     )
-    if json_output:
-        typer.echo(json.dumps(record))
-    else:
-        _print_eval(record)
 
 
 @command
@@ -554,6 +559,20 @@ def _print_hier(s: dict[str, Any]) -> None:
     typer.echo("\n".join(lines))
 
 
-def main() -> None:
-    """Console-script entry point."""
-    app(prog_name="secli")
+def main(argv: list[str] | None = None) -> None:
+    """Console-script entry point: runs `argv` (default: the process's arguments).
+
+    A command-line error (an unknown command or option, a value out of range, a missing
+    argument) is one `secli: error: ...` line on stderr with exit code 2, like a `UserError`.
+    """
+    try:
+        code = app(args=argv, prog_name="secli", standalone_mode=False)
+    except typer.TyperException as e:  # the usage errors of Typer's parser
+        if type(e).__name__ != "NoArgsIsHelpError":  # bare `secli` has printed the help
+            message = " ".join(e.format_message().split())
+            where = getattr(getattr(e, "ctx", None), "command_path", "secli")
+            typer.echo(f"secli: error: {message} (see: {where} --help)", err=True)
+        code = 2
+    except typer.Abort:
+        code = 130
+    raise SystemExit(code or 0)

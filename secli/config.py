@@ -24,6 +24,7 @@ import importlib.util
 import math
 import operator
 import re
+import reprlib
 import typing
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
@@ -680,8 +681,20 @@ def _join(path: str, key: str) -> str:
     return f"{path}.{key}" if path else key
 
 
+def _brief_repr() -> reprlib.Repr:
+    """A repr that renders at most a few items per level and 3 levels: bounded work and length
+    even for a YAML alias bomb, whose expansion is exponential in the file's size."""
+    brief = reprlib.Repr()
+    brief.maxlevel, brief.maxlist, brief.maxdict, brief.maxtuple = 3, 4, 4, 4
+    brief.maxstring = brief.maxother = 40
+    return brief
+
+
+_BRIEF = _brief_repr()
+
+
 def _show(value: Any) -> str:
-    text = repr(value)
+    text = _BRIEF.repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
 
 
@@ -693,5 +706,7 @@ def _typed(value: Any) -> str:
 
 
 def _did_you_mean(value: Any, valid: Iterable[Any]) -> str:
+    if not isinstance(value, str | int | float):  # str() of a nested value costs its full size
+        return ""
     close = difflib.get_close_matches(str(value), [str(v) for v in valid], n=1)
     return f" (did you mean {close[0]!r}?)" if close else ""

@@ -7,6 +7,7 @@ The top of the I/O layer: it alone imports every stage (`secli.stages` for train
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -35,11 +36,11 @@ def run_pipeline(
     run_dir = Path(run_dir)
     for stage in cfg.stages:
         if stage == "train":
-            result: Any = train(cfg, run_dir, resume=resume, force=force, console=console)
-        elif stage == "eval":
-            result = evaluate_run(run_dir, samples=cfg.eval.samples, repeats=cfg.eval.repeats)
+            report(stage, train(cfg, run_dir, resume=resume, force=force, console=console))
+        elif stage == "eval":  # reported before eval.jsonl is written: a failed write loses nothing
+            samples, repeats = cfg.eval.samples, cfg.eval.repeats
+            evaluate_run(run_dir, samples=samples, repeats=repeats, show=partial(report, stage))
         elif stage == "visualize":
-            result = visualize_run(run_dir)
+            report(stage, visualize_run(run_dir))
         else:
-            result = hier_policy_run(run_dir)
-        report(stage, result)
+            report(stage, hier_policy_run(run_dir))

@@ -8,6 +8,8 @@ The stages own all I/O; the JAX core (envs, algos, evaluate) does none.  A run d
     metrics.jsonl   one JSON line per logged training update (see `train`)
     checkpoints/    orbax checkpoints, one folder per saved update (see `secli.checkpoint`)
     eval.jsonl      one JSON line per evaluation (see `evaluate_run`)
+    damaged-checkpoints/   checkpoints that did not restore on --resume, set aside (rarely)
+    .secli.lock     while `train` runs: the host and PID that own the directory (`secli.run_lock`)
 
 Randomness: update k (0-based) uses `fold_in(PRNGKey(seed), k)` and the initial state is
 `init(PRNGKey(seed))`, so a run is reproducible from its seed and a resumed run repeats exactly
@@ -22,6 +24,8 @@ import functools
 import json
 import math
 import shutil
+import signal
+import threading
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -45,10 +49,12 @@ from secli.evaluate import (
 )
 from secli.jsonl import read_records
 from secli.progress import TrainProgress
+from secli.run_lock import run_lock
 
 CONFIG, METRICS, EVALS, CHECKPOINTS = "config.yaml", "metrics.jsonl", "eval.jsonl", "checkpoints"
 # Everything a run's stages write into its directory by default: what --force replaces.
-RUN_OUTPUTS = (CONFIG, METRICS, CHECKPOINTS, EVALS, "figures", "hier")
+DAMAGED = "damaged-checkpoints"  # checkpoints that did not restore on --resume, set aside
+RUN_OUTPUTS = (CONFIG, METRICS, CHECKPOINTS, EVALS, DAMAGED, "figures", "hier")
 RESUMABLE_SECTIONS = ("train", "eval", "visualize", "hier_policy", "stages")
 """Config sections that do not change the training trajectory: they may change on --resume."""
 
@@ -153,8 +159,18 @@ def default_run_dir(cfg: PipelineConfig) -> Path:
 def read_run_config(run_dir: Path) -> PipelineConfig:
     """The config a run was trained with (its config.yaml), validated against today's schema."""
     if not (run_dir / CONFIG).is_file():
-        raise UserError(f"{run_dir}: not a run directory (no {CONFIG})")
+        raise _no_config(run_dir)
     return load_pipeline(run_dir / CONFIG)
+
+
+def _no_config(run_dir: Path) -> UserError:
+    if (run_dir / CHECKPOINTS).is_dir():  # a run whose config.yaml was deleted: never --force
+        return UserError(
+            f"{run_dir}: its {CONFIG} is missing, so its {CHECKPOINTS}/ cannot be read; put back"
+            f" the config it was trained with (`secli validate PIPELINE [--set ...] --print >"
+            f" {run_dir / CONFIG}`) and try again"
+        )
+    return UserError(f"{run_dir}: not a run directory (no {CONFIG})")
 
 
 # ------------------------------------------------------------------------------------------ train
@@ -169,12 +185,13 @@ def train(
     """Train `cfg.method` for `cfg.train.updates` updates in `run_dir`.
 
     A fresh run refuses a directory that already holds one unless `force` (which deletes only
-    secli's files there: config.yaml, metrics.jsonl, eval.jsonl, checkpoints/).  `resume`
+    secli's files there: `RUN_OUTPUTS`).  `resume`
     continues from the latest checkpoint (from update 0 if none was saved); the pipeline may
     differ from the run's config.yaml only in `RESUMABLE_SECTIONS`, and config.yaml is rewritten
     with the new values.  Checkpoints: update 0, every `train.checkpoint_every`, the last, and on
-    Ctrl-C (then `Interrupted` is raised).  A non-finite metric or state stops training with a
-    `UserError`; the bad state is not saved.
+    Ctrl-C or SIGTERM (then `Interrupted` is raised).  A non-finite metric or state stops
+    training with a `UserError`; the bad state is not saved.  The run directory is locked while
+    training (`secli.run_lock`): a second `train` on a live run is refused.
 
     metrics.jsonl gets a line every `train.log_every` updates and at the last: `update` (updates
     done), `wall_s`, every metric of that update as a float, and `updates_per_s` (since the
@@ -192,6 +209,22 @@ def train(
     if resume and force:
         raise UserError("--resume and --force exclude each other: continue the run or replace it")
     devices = resolve_devices(cfg.train.devices, cfg.method.id)
+    with contextlib.ExitStack() as held:
+        held.enter_context(_terminate_as_interrupt())
+        if primary:
+            held.enter_context(run_lock(run_dir))  # one writer: refuse a live run's directory
+        return _train(cfg, run_dir, devices, resume, force, console)
+
+
+def _train(
+    cfg: PipelineConfig,
+    run_dir: Path,
+    devices: list[Any],
+    resume: bool,
+    force: bool,
+    console: Console,
+) -> TrainResult:
+    primary = distributed.is_primary()
     _check_run_dir(cfg, run_dir, resume, force)
     distributed.barrier("secli-run-dir-checked")  # every process has read it before it changes
     if primary:
@@ -207,6 +240,11 @@ def train(
             ckpt.save(0, state, _meta(0, base_key, 0.0))
         else:
             abstract = jax.eval_shape(core.init, jax.random.PRNGKey(cfg.seed))
+            if primary:
+                for note in ckpt.set_aside_damaged(abstract, run_dir / DAMAGED):
+                    console.print(f"warning: {note}", markup=False, highlight=False, soft_wrap=True)
+            distributed.barrier("secli-checkpoints-checked")
+            ckpt.reload()
             state, meta = ckpt.restore(abstract)
             start, wall = int(meta["update"]), float(meta["wall_s"])
             base_key = jnp.asarray(meta["key"], jnp.uint32)
@@ -275,6 +313,24 @@ def _loop(
     return wall0 + time.perf_counter() - t0
 
 
+@contextlib.contextmanager
+def _terminate_as_interrupt() -> Iterator[None]:
+    """SIGTERM (what schedulers and `kill` send) raises KeyboardInterrupt, so it saves and exits
+    like Ctrl-C; only the main thread can handle signals, elsewhere this does nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def _advance(step: Callable, base_key: jax.Array, carry: tuple) -> tuple[Any, int, dict]:
     """One update: (state, done, metrics) -> (new state, done + 1, its metrics); no host sync."""
     state, done, _ = carry
@@ -309,6 +365,8 @@ def _check_run_dir(cfg: PipelineConfig, run_dir: Path, resume: bool, force: bool
                 f" {', '.join(changed)}; only {', '.join(RESUMABLE_SECTIONS)} may change on resume"
                 " (use --force to start over)"
             )
+    elif not force and (run_dir / CHECKPOINTS).is_dir() and not (run_dir / CONFIG).is_file():
+        raise _no_config(run_dir)
     elif not force and any((run_dir / name).exists() for name in (CONFIG, METRICS, CHECKPOINTS)):
         raise UserError(
             f"{run_dir} already holds a run; pass --resume to continue it"
@@ -388,13 +446,15 @@ def evaluate_run(
     export: str | Path | None = None,
     rep_skills: int = 64,
     rep_rollouts: int = 32,
+    show: Callable[[dict[str, Any]], None] = lambda record: None,
 ) -> dict[str, Any]:
     """Evaluate a checkpoint by the §4 protocol; returns the result record (see `secli eval`).
 
     `target` is a run directory (its latest checkpoint, or `step`) or a checkpoint folder
     `RUN/checkpoints/<update>`.  `samples`/`repeats` default to the run's `eval` section.  The
-    record is appended to `RUN/eval.jsonl` (the only write into the run directory); `export`
-    writes an .npz of rollouts (keys: see `secli eval --help`).
+    record goes to `show` first, then is appended to `RUN/eval.jsonl` (the only write into the
+    run directory), so a write that fails loses no result; `export` writes an .npz of rollouts
+    (keys: see `secli eval --help`).
     """
     sk = load_skillset(target, step)
     cfg, run_dir, step, core, hp = sk.cfg, sk.run_dir, sk.update, sk.core, sk.cfg.method
@@ -446,6 +506,7 @@ def evaluate_run(
         record["export"] = str(
             _export(Path(export), draw, k_export, samples, rep_skills, rep_rollouts, record)
         )
+    show(record)
     with (run_dir / EVALS).open("a", encoding="utf-8") as out:
         out.write(json.dumps(record) + "\n")
     return record
@@ -476,7 +537,16 @@ def load_skillset(target: str | Path, step: int | None = None) -> Skillset:
     abstract = jax.eval_shape(core.init, jax.random.PRNGKey(cfg.seed))
     with Checkpoints(ckpt_dir) as ckpt:
         step = ckpt.latest() if step is None else step
-        state, _ = ckpt.restore(abstract, step)
+        try:
+            state, _ = ckpt.restore(abstract, step)
+        except UserError as e:
+            good = ckpt.newest_good(abstract)
+            advice = (
+                "no checkpoint of this run restores"
+                if good is None
+                else (f"the newest checkpoint that restores is update {good}: pass --step {good}")
+            )
+            raise UserError(f"{e}; {advice}") from None
     algo = core.algo
     phi, pi = algo.greedy(state)
 

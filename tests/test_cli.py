@@ -120,3 +120,37 @@ def test_help_is_fast_and_imports_no_jax() -> None:
     assert elapsed < 2.0  # the target is < 1 s; the margin absorbs slow CI machines
     check = "import sys, secli.cli, secli.config; assert 'jax' not in sys.modules"
     subprocess.run([sys.executable, "-c", check], check=True, timeout=30)
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["eval", "somewhere", "--samples", "0"],
+        ["eval", "somewhere", "--repeats", "0"],
+        ["eval", "somewhere", "--samples", "abc"],
+        ["visualize", "somewhere", "--skills", "0"],
+        ["hier-policy", "somewhere", "--task", "goal", "--iterations", "0"],
+        ["frobnicate"],
+        ["report"],
+        ["train", str(EXAMPLE), "--no-such-option"],
+    ],
+)
+def test_command_line_errors_are_one_line(args: list[str], capsys) -> None:
+    from secli.cli import main
+
+    with pytest.raises(SystemExit) as exit_info:
+        main(args)
+    assert exit_info.value.code == 2
+    out, err = capsys.readouterr()
+    [line] = err.splitlines()
+    assert line.startswith("secli: error: ") and "--help" in line
+    assert out == ""
+
+
+def test_bare_secli_prints_the_help(capsys) -> None:
+    from secli.cli import main
+
+    with pytest.raises(SystemExit) as exit_info:
+        main([])
+    assert exit_info.value.code == 2
+    assert "Commands" in capsys.readouterr().out

@@ -217,3 +217,31 @@ def test_ant_without_brax_names_the_extra(write, monkeypatch) -> None:
     path = write("name: t\nenv: {id: ant}\nmethod: {id: skillset_empowerment}\n")
     with pytest.raises(UserError, match=r"env.id: ant needs the optional brax extra: pip install"):
         load_pipeline(path)
+
+
+def _alias_bomb(levels: int) -> str:
+    """A flow list whose expansion holds 9**levels strings (9**9 took 55 s to render)."""
+    parts = ["&a0 [lol, lol, lol, lol, lol, lol, lol, lol, lol]"]
+    parts += [f"&a{i} [" + ", ".join([f"*a{i - 1}"] * 9) + "]" for i in range(1, levels)]
+    return "[" + ", ".join(parts) + "]"
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "name: {bomb}\nenv: {{id: four_rooms_nav}}\nmethod: {{id: skillset_empowerment}}\n",
+        "name: t\nenv: {{id: {bomb}}}\nmethod: {{id: skillset_empowerment}}\n",
+        "name: t\nenv: {{id: four_rooms_nav}}\nmethod: {{id: skillset_empowerment,"
+        " policy_hidden: {bomb}}}\n",
+    ],
+)
+def test_an_alias_bomb_is_refused_quickly(tmp_path: Path, text: str) -> None:
+    import time
+
+    path = tmp_path / "bomb.yaml"
+    path.write_text(text.format(bomb=_alias_bomb(10)))  # one level deeper than the 55 s one
+    start = time.perf_counter()
+    with pytest.raises(UserError) as e:
+        load_pipeline(path)
+    assert time.perf_counter() - start < 5.0
+    assert len(str(e.value)) < 300 and "..." in str(e.value)

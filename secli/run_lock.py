@@ -1,0 +1,82 @@
+"""One writer per run directory: `RUN_DIR/.secli.lock` names the host and PID that train there.
+
+A second `secli train` (fresh, `--resume` or `--force`) on a live run is refused with one line
+instead of writing or deleting files under it.  The lock is released on any exit the process
+survives (return, exception, Ctrl-C, SIGTERM); a lock left by a killed process is stale, which is
+detected by its PID on the same host and taken over.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import socket
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+from secli.errors import UserError
+
+LOCK = ".secli.lock"
+
+
+@contextlib.contextmanager
+def run_lock(run_dir: Path) -> Iterator[None]:
+    """Hold the lock of `run_dir` (created if missing; removed again if it stays empty)."""
+    created = not run_dir.exists()
+    run_dir.mkdir(parents=True, exist_ok=True)
+    path = run_dir / LOCK
+    mine = f"{socket.gethostname()} {os.getpid()}"
+    _acquire(path, mine)
+    try:
+        yield
+    finally:
+        with contextlib.suppress(OSError):
+            if path.read_text(encoding="utf-8").strip() == mine:
+                path.unlink()
+        if created:
+            with contextlib.suppress(OSError):
+                run_dir.rmdir()  # only if nothing was written: a refused start leaves no folder
+
+
+def _acquire(path: Path, mine: str) -> None:
+    for _ in range(2):
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            owner = _live_owner(path)
+            if owner is not None:
+                raise UserError(
+                    f"{path.parent}: another secli process ({owner}) is training in this run"
+                    " directory; wait for it to finish or stop it (Ctrl-C or SIGTERM) first"
+                ) from None
+            path.unlink(missing_ok=True)  # stale: the process that held it is gone
+            continue
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(mine + "\n")
+        return
+    raise UserError(f"{path}: cannot take the run directory's lock; delete it if no run is live")
+
+
+def _live_owner(path: Path) -> str | None:
+    """Who holds the lock if it may still run ('PID p', and the host if not this one), else
+    None: the lock is stale."""
+    try:
+        text = path.read_text(encoding="utf-8")
+        age_s = time.time() - path.stat().st_mtime
+    except OSError:
+        return None
+    try:
+        host, pid = text.split()
+        pid_number = int(pid)
+    except ValueError:  # half-written: its writer is starting, or died between open and write
+        return "a process that is starting" if age_s < 10 else None
+    if host != socket.gethostname():
+        return f"PID {pid} on host {host}; if it is gone, delete {path}"
+    try:
+        os.kill(pid_number, 0)
+    except ProcessLookupError:
+        return None
+    except PermissionError:
+        pass  # alive, owned by another user
+    return f"PID {pid}"

@@ -1,0 +1,243 @@
+"""Crashes lose nothing: the run-directory lock, SIGTERM / Ctrl-C / SIGKILL in a real process,
+damaged checkpoints, and file-system errors as one line.
+
+The signal tests run `secli train` in a subprocess on the smoke pipeline; the rest run in-process.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from secli.checkpoint import Checkpoints
+from secli.cli import app
+
+SMOKE = Path(__file__).parents[1] / "pipelines" / "four_rooms_nav_smoke.yaml"
+TIMING = ("wall_s", "updates_per_s")
+runner = CliRunner()
+
+
+def _train(run_dir: Path, *args: str):
+    return runner.invoke(app, ["train", str(SMOKE), "--run-dir", str(run_dir), *args])
+
+
+def _metrics(run_dir: Path) -> list[dict]:
+    return [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
+
+
+def _same_metrics(got: list[dict], want: list[dict]) -> None:
+    assert [r["update"] for r in got] == [r["update"] for r in want]
+    for g, w in zip(got, want, strict=True):
+        for key in g.keys() - set(TIMING):
+            assert g[key] == pytest.approx(w[key], rel=1e-5, abs=1e-6), (g["update"], key)
+
+
+def _secli(*args: str) -> list[str]:
+    return [sys.executable, "-m", "secli", *args]
+
+
+def _start(run_dir: Path, *args: str) -> subprocess.Popen:
+    """`secli train` of the smoke pipeline in a subprocess (SIGINT raises KeyboardInterrupt there,
+    as in a terminal: pytest does not ignore it)."""
+    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+    return subprocess.Popen(
+        _secli("train", str(SMOKE), "--run-dir", str(run_dir), *args),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+
+
+def _wait_for(predicate, timeout_s: float = 120.0, poll_s: float = 0.05) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        assert time.monotonic() < deadline, "timed out"
+        time.sleep(poll_s)
+
+
+def _logged(run_dir: Path) -> bool:
+    path = run_dir / "metrics.jsonl"
+    return path.exists() and path.stat().st_size > 0
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """An uninterrupted run of 20 updates (checkpoints 0, 10, 15, 20)."""
+    run_dir = tmp_path_factory.mktemp("reference") / "run"
+    result = _train(run_dir)
+    assert result.exit_code == 0, result.output
+    return run_dir
+
+
+# ------------------------------------------------------------------------------------- the lock
+def test_a_live_run_directory_is_refused_and_left_alone(tmp_path: Path, reference: Path) -> None:
+    run_dir = tmp_path / "run"
+    shutil.copytree(reference, run_dir)
+    (run_dir / ".secli.lock").write_text(f"{socket.gethostname()} {os.getpid()}\n")  # alive
+    before = sorted(p.name for p in (run_dir / "checkpoints").iterdir())
+    for args in ([], ["--force"], ["--resume"]):
+        result = _train(run_dir, *args)
+        assert result.exit_code == 2, args
+        [line] = result.stderr.splitlines()
+        assert f"another secli process (PID {os.getpid()})" in line and "SIGTERM" in line
+    assert sorted(p.name for p in (run_dir / "checkpoints").iterdir()) == before
+    assert (run_dir / "config.yaml").exists()
+
+
+def test_a_stale_lock_is_taken_over_and_released(tmp_path: Path) -> None:
+    gone = subprocess.Popen([sys.executable, "-c", "pass"])
+    gone.wait()  # its PID names no process now
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    (run_dir / ".secli.lock").write_text(f"{socket.gethostname()} {gone.pid}\n")
+    result = _train(run_dir, "--set", "train.updates=2")
+    assert result.exit_code == 0, result.output
+    assert not (run_dir / ".secli.lock").exists()
+
+
+def test_a_refused_start_leaves_no_folder(tmp_path: Path) -> None:
+    result = _train(tmp_path / "missing", "--resume")
+    assert result.exit_code == 2
+    assert not (tmp_path / "missing").exists()
+
+
+# ---------------------------------------------------------------------------------- signals
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_saves_a_checkpoint_and_prints_the_resume_command(
+    tmp_path: Path, sig: signal.Signals
+) -> None:
+    """SIGTERM (schedulers, `kill`) behaves like Ctrl-C: a checkpoint, one line, exit 130."""
+    run_dir = tmp_path / "run"
+    proc = _start(run_dir, "--set", "train.updates=1000000", "--set", "train.checkpoint_every=1000")
+    _wait_for(lambda: _logged(run_dir))
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    [line] = err.splitlines()  # no traceback, no library log lines
+    assert line.startswith("interrupted at update ") and "; checkpoint saved; resume with: " in line
+    update = int(line.split()[3].rstrip(";"))
+    assert update in Checkpoints(run_dir / "checkpoints").steps()
+    assert not (run_dir / ".secli.lock").exists()
+
+
+def test_sigkill_while_a_checkpoint_is_written_then_resume(tmp_path: Path) -> None:
+    """A real SIGKILL while orbax writes a checkpoint; --resume finishes like an uninterrupted
+    run (both runs in subprocesses, so they compile alike)."""
+    updates = ("--set", "train.updates=120")
+    whole = tmp_path / "whole"
+    done = _start(whole, *updates)
+    assert done.wait(timeout=300) == 0, done.communicate()[1]
+
+    run_dir = tmp_path / "run"
+    proc = _start(run_dir, *updates, "--set", "train.checkpoint_every=1")
+    ckpts = run_dir / "checkpoints"
+
+    def writing() -> bool:  # a step folder that orbax has not finalised yet, past update 2
+        names = os.listdir(ckpts) if ckpts.is_dir() else []
+        return any("tmp" in n and int(n.split(".")[0]) > 2 for n in names)
+
+    _wait_for(writing, poll_s=0.001)
+    proc.kill()
+    proc.communicate(timeout=60)
+    assert proc.returncode == -signal.SIGKILL
+    assert Checkpoints(ckpts).latest() < 120
+    resumed = subprocess.run(
+        _secli("train", str(SMOKE), "--run-dir", str(run_dir), "--resume", *updates),
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={k: v for k, v in os.environ.items() if k != "XLA_FLAGS"},
+    )
+    assert resumed.returncode == 0, resumed.stderr
+    _same_metrics(_metrics(run_dir), _metrics(whole))
+
+
+# ----------------------------------------------------------------------- damaged checkpoints
+def _no_metadata(step_dir: Path) -> None:
+    (step_dir / "state" / "_METADATA").unlink()
+
+
+def _truncated(step_dir: Path) -> None:
+    for path in (step_dir / "state").rglob("*"):
+        if path.is_file() and path.parent.name == "d":
+            path.write_bytes(path.read_bytes()[:10])
+
+
+@pytest.mark.parametrize("damage", [_no_metadata, _truncated])
+def test_a_damaged_latest_checkpoint(tmp_path: Path, reference: Path, damage) -> None:
+    run_dir = tmp_path / "run"
+    shutil.copytree(reference, run_dir)
+    damage(run_dir / "checkpoints" / "20")
+    result = runner.invoke(app, ["eval", str(run_dir), "--samples", "64", "--repeats", "1"])
+    assert result.exit_code == 2
+    [line] = result.stderr.splitlines()
+    assert "checkpoints/20: cannot restore checkpoint" in line and "pass --step 15" in line
+    if damage is _no_metadata:
+        assert "_METADATA is missing" in line and "another version" not in line
+
+    result = _train(run_dir, "--resume")  # sets the damaged one aside and redoes 15 -> 20
+    assert result.exit_code == 0, result.output
+    assert "warning: " in result.stdout and "damaged-checkpoints" in result.stdout
+    assert (run_dir / "damaged-checkpoints" / "20").is_dir()
+    assert Checkpoints(run_dir / "checkpoints").steps() == [0, 10, 15, 20]
+    _same_metrics(_metrics(run_dir), _metrics(reference))
+
+
+def test_no_checkpoint_restores(tmp_path: Path, reference: Path) -> None:
+    run_dir = tmp_path / "run"
+    shutil.copytree(reference, run_dir)
+    for step_dir in (run_dir / "checkpoints").iterdir():
+        _no_metadata(step_dir)
+    result = _train(run_dir, "--resume")
+    assert result.exit_code == 2
+    [line] = result.stderr.splitlines()
+    assert "no checkpoint can be restored" in line and "--force" in line
+
+
+# ----------------------------------------------------------------------- file-system errors
+def test_a_file_where_the_run_directory_should_be(tmp_path: Path) -> None:
+    (tmp_path / "afile").write_text("")
+    result = _train(tmp_path / "afile" / "run")
+    assert result.exit_code == 2
+    [line] = result.stderr.splitlines()
+    assert line.startswith("secli: error: ") and "afile" in line
+
+
+def test_eval_prints_its_result_before_a_failing_write(tmp_path: Path, reference: Path) -> None:
+    run_dir = tmp_path / "run"
+    shutil.copytree(reference, run_dir)
+    (run_dir / "eval.jsonl").unlink(missing_ok=True)
+    (run_dir / "eval.jsonl").mkdir()  # the append fails
+    result = runner.invoke(
+        app, ["eval", str(run_dir), "--samples", "64", "--repeats", "1", "--json"]
+    )
+    assert result.exit_code == 2
+    assert json.loads(result.stdout)["update"] == 20  # the result reached the user
+    [line] = result.stderr.splitlines()
+    assert line.startswith("secli: error: ") and "eval.jsonl" in line
+
+
+def test_a_full_disk_is_one_line(tmp_path: Path, reference: Path) -> None:
+    if not Path("/dev/full").exists():
+        pytest.skip("no /dev/full on this system")
+    run_dir = tmp_path / "run"
+    shutil.copytree(reference, run_dir)
+    assert (
+        runner.invoke(app, ["eval", str(run_dir), "--samples", "64", "--repeats", "1"]).exit_code
+        == 0
+    )
+    result = runner.invoke(app, ["report", str(run_dir), "--markdown", "/dev/full"])
+    assert result.exit_code == 2, result.output
+    [line] = result.stderr.splitlines()
+    assert line.startswith("secli: error: ") and "No space left on device" in line
