@@ -19,6 +19,7 @@ what the uninterrupted run would have done.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import datetime
 import functools
 import json
@@ -211,6 +212,7 @@ def train(
     devices = resolve_devices(cfg.train.devices, cfg.method.id)
     with contextlib.ExitStack() as held:
         held.enter_context(_terminate_as_interrupt())
+        held.enter_context(_out_of_memory_named(cfg))
         if primary:
             held.enter_context(run_lock(run_dir))  # one writer: refuse a live run's directory
         return _train(cfg, run_dir, devices, resume, force, console)
@@ -329,6 +331,31 @@ def _terminate_as_interrupt() -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+@contextlib.contextmanager
+def _out_of_memory_named(cfg: PipelineConfig, *extra: str) -> Iterator[None]:
+    """An out-of-memory error becomes one line naming the config's sizes (network widths, batch,
+    sample counts) and `extra` ones."""
+    try:
+        yield
+    except Exception as e:
+        first = (str(e).strip().splitlines() or [""])[0][:160]
+        if not (isinstance(e, MemoryError) or first.startswith("RESOURCE_EXHAUSTED")):
+            raise
+        sizes = [
+            f"method.{f.name}={_plain(getattr(cfg.method, f.name))}"
+            for f in dataclasses.fields(cfg.method)
+            if any(word in f.name for word in ("hidden", "batch", "samples", "maps"))
+        ]
+        raise UserError(
+            f"out of memory ({first or type(e).__name__}) with {', '.join([*sizes, *extra])}:"
+            " make them smaller"
+        ) from None
+
+
+def _plain(value: Any) -> str:
+    return f"[{', '.join(map(str, value))}]" if isinstance(value, tuple | list) else str(value)
 
 
 def _advance(step: Callable, base_key: jax.Array, carry: tuple) -> tuple[Any, int, dict]:
@@ -464,9 +491,10 @@ def evaluate_run(
     ckpt_dir = run_dir / CHECKPOINTS
     k_eval, k_export = jax.random.split(jax.random.PRNGKey(seed))
     settings = eval_settings(cfg, core.env, samples, repeats)
-    result = evaluate(
-        k_eval, core.env, core.env_params, policy_mean, phi, hp.sigma0, hp.skill_dim, settings
-    )
+    with _out_of_memory_named(cfg, f"eval.samples={samples}"):
+        result = evaluate(
+            k_eval, core.env, core.env_params, policy_mean, phi, hp.sigma0, hp.skill_dim, settings
+        )
     bound = [r for r in read_records(run_dir / METRICS) if r["update"] <= step and "mi_train" in r]
     record = {
         "name": cfg.name,

@@ -13,9 +13,9 @@ Tasks (ENV:TASK):
 - four_rooms_pnp:place_object -- the same for the object's in-room offset.
 - qr_nav:reach_cell -- a goal cell (top-left of the 2x2 agent) uniform over the grid; at each skill
   end, reward -|agent cell - goal cell| (Euclidean, cells); success on the goal cell.
-- mountain_car:reach_flag -- Gymnasium MountainCarContinuous's reward: -0.1·force² per physics
-  step and +100 on reaching the flag (x >= 0.45 with v >= 0, checked after each primitive step of
-  `action_repeat` physics steps); success there.
+- mountain_car:reach_flag -- Gymnasium MountainCarContinuous's reward: -0.1·a² of the action a as
+  given (unclipped, as Gymnasium) per physics step and +100 on reaching the flag (x >= 0.45 with
+  v >= 0, checked after each primitive step of `action_repeat` physics steps); success there.
 """
 
 from __future__ import annotations
@@ -69,9 +69,9 @@ def _cell_goal(key: jax.Array, p: Any) -> jax.Array:
 
 
 def _flag_reward(action: jax.Array, state: Any, goal: jax.Array, p: Any):
-    force = jnp.clip(jnp.asarray(action, jnp.float32)[0], -1.0, 1.0)
+    a = jnp.asarray(action, jnp.float32)[0]  # unclipped: Gymnasium penalises the raw action
     at_flag = (state.position >= FLAG_POSITION) & (state.velocity >= FLAG_VELOCITY)
-    return -0.1 * force**2 * p.action_repeat + 100.0 * at_flag, at_flag
+    return -0.1 * a**2 * p.action_repeat + 100.0 * at_flag, at_flag
 
 
 _TASKS = (

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -13,7 +14,7 @@ import pytest
 from secli import posterior as post
 from secli.algos.skillset_empowerment import SkillsetEmpowerment
 from secli.config import load_pipeline
-from secli.evaluate import EvalSettings, evaluate, held_out_mi
+from secli.evaluate import NO_INFORMATION_PER_DIM, EvalSettings, evaluate, held_out_mi
 from secli.nets import MLPSpec, coordinates, init_mlp, mlp_apply, mlp_apply_perturbed
 from secli.skillset import rollout, sample_noise
 
@@ -207,3 +208,86 @@ def test_actor_lr_decay_follows_the_cosine_schedule():
         np.testing.assert_allclose(got[0], rate, rtol=1e-4)
         np.testing.assert_allclose(got[10:], 0.1 * rate, rtol=1e-4)
         assert np.all(np.diff(got[:11]) < 0)
+
+
+@pytest.mark.parametrize(
+    "rates", [("1e-3", "0"), ("0", "2e-3"), ("1e-3", "2e-3")], ids=["pi-only", "phi-only", "both"]
+)
+def test_each_actor_ascends_its_critic(rates):
+    """One update from init: Adam's first step is rate·sign(gradient), so Δλ must equal
+    actor_lr·sign(J_λᵀ·slope) and Δμ phi_actor_lr·sign(∂φ/∂μ·slope_φ), with the critics this
+    update fitted; a frozen actor (rate 0) does not move.  A flipped sign, a stale critic or a
+    wrong Jacobian fails."""
+    lam_lr, mu_lr = (float(r) for r in rates)
+    _, _, algo = _algo(f"method.actor_lr={rates[0]}", f"method.phi_actor_lr={rates[1]}")
+    state = algo.init(jax.random.PRNGKey(0))
+    new, _ = jax.jit(algo.update)(state, jax.random.PRNGKey(1))
+    norm, hp = state.norm, algo.hp
+    phi = algo._phi(state.mu, norm)
+    slope = algo._critic_slope(new.critic) / hp.perturb_std
+    (grad_lam,) = jax.vjp(lambda lam: algo._pi(lam, norm, phi), state.lam)[1](slope)
+    slope_phi = algo._critic_slope(new.critic_phi)[0] / hp.phi_perturb_std
+    grad_mu = jax.grad(lambda mu: algo._phi(mu, norm))(state.mu) * slope_phi
+    for old, moved, grad, lr in (
+        (state.lam, new.lam, grad_lam, lam_lr),
+        (state.mu, new.mu, grad_mu, mu_lr),
+    ):
+        step = np.asarray(moved - old)
+        if lr == 0:
+            assert np.all(step == 0)
+            continue
+        clear = np.abs(np.asarray(grad)) > 1e-4  # Adam's eps (1e-8) blurs tinier gradients
+        assert clear.sum() >= 5
+        np.testing.assert_allclose(step[clear], lr * np.sign(grad)[clear], rtol=1e-3)
+
+
+class _Echo:
+    """A one-step environment whose observation is the action: s_1 = f_π(s0, z) + σ0·ε."""
+
+    observation_size = underlying_size = action_size = 4
+    image_shape = None
+
+    class Params(NamedTuple):
+        horizon: int = 1
+
+    def reset(self, key, params):
+        return jnp.zeros(4), jnp.zeros(4)
+
+    def step(self, key, state, action, params):
+        return action, action, jnp.float32(0), jnp.bool_(False), {}
+
+    def underlying(self, state):
+        return state
+
+
+@pytest.mark.parametrize("phi", [-0.7, 1.3])
+def test_evaluate_known_answer_at_table_1_sizes(phi):
+    """s_1 = u + N(0, σ²) with u = z·e^-φ, d = 4: Ĩ ≈ d·log 2 − (d/2)·log(2πe·σ²) ≈ 8 nats
+    whatever φ is (the estimator works on unit skills); the shipped protocol's sample size."""
+    d, sigma = 4, 0.065
+    want = d * np.log(2.0) - 0.5 * d * np.log(2 * np.pi * np.e * sigma**2)
+    r = evaluate(
+        jax.random.PRNGKey(3),
+        _Echo(),
+        _Echo.Params(),
+        lambda obs, z: z[None] * np.exp(-phi),
+        jnp.float32(phi),
+        sigma,
+        d,
+        EvalSettings(samples=16384, repeats=1),
+    )
+    print(f"phi {phi}: {r.mi_nats:.3f} nats, want {want:.3f}")
+    assert abs(r.mi_nats - want) < 0.25
+    assert r.h_z_nats == pytest.approx(d * (phi + np.log(2.0)), abs=1e-5)
+
+
+def test_no_information_reads_minus_0_18_per_dimension():
+    """s_n independent of z: the estimate sits at the estimator's floor −0.176·d from both sides
+    (a diagonal Gaussian fitted to a uniform), not merely ≤ 0."""
+    d, n = 4, 8192
+    k_u, k_e, k_f = jax.random.split(jax.random.PRNGKey(5), 3)
+    u = jax.random.uniform(k_u, (n, d), minval=-1.0, maxval=1.0)
+    s_n = jax.random.normal(k_e, (n, 3))
+    got = float(held_out_mi(k_f, s_n, u, FAST_EVAL))
+    floor = NO_INFORMATION_PER_DIM * d
+    assert floor - 0.05 <= got <= floor + 0.05, (got, floor)

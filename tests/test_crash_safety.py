@@ -241,3 +241,18 @@ def test_a_full_disk_is_one_line(tmp_path: Path, reference: Path) -> None:
     assert result.exit_code == 2, result.output
     [line] = result.stderr.splitlines()
     assert line.startswith("secli: error: ") and "No space left on device" in line
+
+
+def test_out_of_memory_names_the_sizes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """XLA's allocation failure (here raised by hand: a real one needs ~100 GB) is one line."""
+    from secli import stages
+
+    def exhausted(*args, **kwargs):
+        raise RuntimeError("RESOURCE_EXHAUSTED: Out of memory allocating 98412686280 bytes.\nmore")
+
+    monkeypatch.setattr(stages, "build_core", exhausted)
+    result = _train(tmp_path / "run", "--set", "method.policy_hidden=[3000000]")
+    assert result.exit_code == 2
+    [line] = result.stderr.splitlines()
+    assert "out of memory (RESOURCE_EXHAUSTED" in line
+    assert "method.policy_hidden=[3000000]" in line and "method.batch=16" in line

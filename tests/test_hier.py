@@ -52,16 +52,35 @@ def test_reach_offset_rewards_in_room_distance() -> None:
 
 
 def test_reach_flag_is_gymnasiums_reward() -> None:
-    env = make("mountain_car")
+    """Step by step against Gymnasium's MountainCarContinuous (one physics step per primitive
+    step), with actions beyond ±1 (Gymnasium penalises the unclipped action) and a run that
+    reaches the flag."""
+    gym = pytest.importorskip("gymnasium")
+    gym_env = gym.make("MountainCarContinuous-v0").unwrapped
+    gym_env.reset(seed=0)
+    env = make("mountain_car", action_repeat=1)
     task = TASKS["mountain_car:reach_flag"]
+    start = (0.3, 0.04)
+    gym_env.state = np.array(start, np.float32)
     _, state = env.reset(jax.random.PRNGKey(0))
-    reward, success = task.step_reward(
-        jnp.array([2.0]), state, task.sample_goal(None, None), env.default_params
-    )
-    assert float(reward) == pytest.approx(-0.1 * 10) and not bool(success)  # clipped force, x10
-    at_flag = state._replace(position=jnp.float32(0.5), velocity=jnp.float32(0.01))
-    reward, success = task.step_reward(jnp.array([0.0]), at_flag, jnp.zeros(0), env.default_params)
-    assert float(reward) == pytest.approx(100.0) and bool(success)
+    state = state._replace(position=jnp.float32(start[0]), velocity=jnp.float32(start[1]))
+    rewards, gym_rewards = [], []
+    for a in (2.0, -1.7, 0.5, 3.0, 1.2, 1.5, 1.0, 1.0):
+        action = np.array([a], np.float32)
+        _, gym_reward, terminated, *_ = gym_env.step(action)
+        _, state, *_ = env.step(
+            jax.random.PRNGKey(1), state, jnp.asarray(action), env.default_params
+        )
+        reward, success = task.step_reward(
+            jnp.asarray(action), state, jnp.zeros(0), env.default_params
+        )
+        rewards.append(float(reward))
+        gym_rewards.append(gym_reward)
+        assert bool(success) == terminated
+        if terminated:
+            break
+    assert terminated  # the run reached the flag: the +100 is compared too
+    np.testing.assert_allclose(rewards, gym_rewards, rtol=1e-5)
 
 
 def test_ppo_learns_a_contextual_bandit() -> None:
