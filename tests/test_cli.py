@@ -1,10 +1,9 @@
-"""The `secli` command line: envs, validate, error reporting, startup time."""
+"""The `secli` command line: envs, validate, error reporting, startup imports."""
 
 from __future__ import annotations
 
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -111,15 +110,22 @@ def test_python_m_secli_help() -> None:
     assert "validate" in result.stdout and "envs" in result.stdout
 
 
-def test_help_is_fast_and_imports_no_jax() -> None:
-    start = time.perf_counter()
-    result = subprocess.run([*_secli(), "--help"], capture_output=True, text=True, timeout=30)
-    elapsed = time.perf_counter() - start
-    print(f"`{' '.join(_secli())} --help` took {elapsed:.2f} s")
+def test_help_imports_no_jax() -> None:
+    """`secli --help` and a command's help stay fast because they never import JAX (timing them
+    would measure the machine's load instead)."""
+    check = (
+        "import sys\n"
+        "from secli.cli import main\n"
+        "for args in (['--help'], ['train', '--help'], ['eval', '--help']):\n"
+        "    try:\n"
+        "        main(args)\n"
+        "    except SystemExit as e:\n"
+        "        assert e.code == 0, e.code\n"
+        "heavy = [m for m in ('jax', 'orbax', 'matplotlib') if m in sys.modules]\n"
+        "assert not heavy, heavy\n"
+    )
+    result = subprocess.run([sys.executable, "-c", check], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
-    assert elapsed < 2.0  # the target is < 1 s; the margin absorbs slow CI machines
-    check = "import sys, secli.cli, secli.config; assert 'jax' not in sys.modules"
-    subprocess.run([sys.executable, "-c", check], check=True, timeout=30)
 
 
 @pytest.mark.parametrize(

@@ -14,7 +14,7 @@ from typer.testing import CliRunner
 from secli.cli import app
 from secli.envs import make
 from secli.hier import flat_agent_env, skill_agent_env, skill_from_action
-from secli.rl.ppo import PPO, DecisionEnv, PPOSettings
+from secli.rl.ppo import PPO, DecisionEnv, Learner, PPOSettings, Transition
 from secli.tasks import TASKS, resolve_task, tasks_of
 
 runner = CliRunner()
@@ -181,3 +181,63 @@ def test_every_task_steps_both_agents(name: str) -> None:
         obs, st, reward, done, success = jax.jit(denv.step)(jax.random.PRNGKey(1), st, action)
         assert obs.shape == (denv.obs_size,) and np.isfinite(float(reward))
         assert done.dtype == jnp.bool_ and success.dtype == jnp.bool_
+
+
+def test_hierarchical_and_flat_agents_see_the_same_returns() -> None:
+    """The same primitive actions give the same return, success and length to both agents: a
+    skill that holds 1.5·tanh(a) for its n steps against the flat agent holding it itself, on
+    mountain car pumped to the flag (unclipped actions: the penalty counts too)."""
+    env = make("mountain_car", horizon=3)  # skills of 3 primitive steps: pumping reaches the flag
+    p, task, skills = env.default_params, TASKS["mountain_car:reach_flag"], 80
+    n = int(p.horizon)
+    hold = lambda o, z: 1.5 * z[:1]  # noqa: E731 - the skill's primitive action, φ = 0
+    hier = skill_agent_env(env, p, task, lambda o: o, hold, jnp.float32(0.0), 1, 0.0, skills)
+    flat = flat_agent_env(env, p, task, lambda o: o, 0.0, skills)
+    hier_step, flat_step = jax.jit(hier.step), jax.jit(flat.step)
+
+    def pump(st):  # the next skill's decision: push the way the car moves
+        return jnp.where(st.env_state.velocity >= 0, 3.0, -3.0)[None]
+
+    _, st = hier.reset(jax.random.PRNGKey(0))
+    hier_return, hier_steps = 0.0, 0
+    for k in range(skills):
+        _, st, reward, done, hier_success = hier_step(jax.random.PRNGKey(k), st, pump(st))
+        hier_return, hier_steps = hier_return + float(reward), hier_steps + n
+        if done:
+            break
+    _, st = flat.reset(jax.random.PRNGKey(0))
+    flat_return, flat_steps = 0.0, 0
+    for _ in range(skills):
+        primitive = 1.5 * jnp.tanh(pump(st))
+        for j in range(n):
+            _, st, reward, done, flat_success = flat_step(jax.random.PRNGKey(j), st, primitive)
+            flat_return, flat_steps = flat_return + float(reward), flat_steps + 1
+            if done:
+                break
+        if done:
+            break
+    assert bool(hier_success) and bool(flat_success)  # the flag was reached: +100 compared too
+    assert hier_return == pytest.approx(flat_return, rel=1e-5)
+    assert hier_steps - n < flat_steps <= hier_steps  # the flat agent stops mid-skill
+
+
+def test_gae_against_a_hand_computed_example() -> None:
+    """T = 3, one env, an episode ending after step 1; γ = 0.9, λ = 0.8, V(last obs) = 2:
+    δ2 = 3 + 0.9·2 − 1.5 = 3.3;  δ1 = 2 − 1 = 1 (no bootstrap past the end);
+    δ0 = 1 + 0.9·1 − 0.5 = 1.4;  A = (1.4 + 0.72·1, 1, 3.3) = (2.12, 1, 3.3);  targets A + V."""
+    learner = Learner(2, 1, PPOSettings(gamma=0.9, gae_lambda=0.8))
+    learner.value = lambda params, obs: jnp.full(obs.shape[:-1], 2.0)  # V(last obs)
+    column = lambda *v: jnp.array(v, jnp.float32)[:, None]  # noqa: E731 - [T, E = 1]
+    batch = Transition(
+        obs=jnp.zeros((3, 1, 2)),
+        action=jnp.zeros((3, 1, 1)),
+        log_prob=column(0, 0, 0),
+        value=column(0.5, 1.0, 1.5),
+        reward=column(1, 2, 3),
+        done=column(0, 1, 0).astype(bool),
+        episode_return=column(0, 0, 0),
+        success=column(0, 0, 0).astype(bool),
+    )
+    advantages, targets = learner._gae(None, batch, jnp.zeros((1, 2)))
+    np.testing.assert_allclose(advantages[:, 0], [2.12, 1.0, 3.3], rtol=1e-6)
+    np.testing.assert_allclose(targets[:, 0], [2.62, 2.0, 4.8], rtol=1e-6)

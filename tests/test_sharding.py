@@ -125,8 +125,21 @@ def test_bench_times_sizes_and_device_counts(tmp_path: Path) -> None:
         assert result.exit_code == 0, result.output
         rows = json.load(open("{tmp_path}/b.json"))["rows"]
         print(sorted((r["size_factor"], r["devices"]) for r in rows))
-        print(all(r["ms_per_update"] > 0 and r["flops_per_s"] > 0 for r in rows))
+        print(sorted(r["num_params"] for r in rows))
         print([round(r["params_ratio"], 2) for r in rows if r["devices"] == 1])
+        print(sorted(r["time_ratio"] for r in rows if r["size_factor"] == 1))
+        # the rates are the counts over the time, and more devices do the same work
+        print(all(abs(r["flops_per_s"] * r["ms_per_update"] / 1e3 / r["flops_per_update"] - 1)
+                  < 1e-6 and 0.1 < r["ms_per_update"] < 1e4 for r in rows))
+        by = {{(r["size_factor"], r["devices"]): r["flops_per_update"] for r in rows}}
+        print(by[(1, 1)] == by[(1, 2)] and by[(2, 1)] == by[(2, 2)] > by[(1, 1)])
         """
     )
-    assert out.splitlines() == ["[(1, 1), (1, 2), (2, 1), (2, 2)]", "True", "[1.0, 1.97]"]
+    assert out.splitlines() == [
+        "[(1, 1), (1, 2), (2, 1), (2, 2)]",
+        "[58, 58, 114, 114]",  # (2+2)·8+8 + 8·2+2 and (2+2)·16+16 + 16·2+2
+        "[1.0, 1.97]",
+        "[1.0, 1.0]",
+        "True",
+        "True",
+    ]

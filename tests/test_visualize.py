@@ -45,6 +45,12 @@ def _assert_pngs(paths: list[Path], names: set[str]) -> None:
         assert pixels.var() > 1e-3, f"{path} is blank"
 
 
+def _points(fig) -> list[np.ndarray]:
+    """The (x, y) points of each non-empty scatter of a figure's axes, in drawing order."""
+    offsets = [np.asarray(c.get_offsets()) for c in fig.axes[0].collections]
+    return [o for o in offsets if len(o)]
+
+
 def _title(path: Path) -> str:
     with Image.open(path) as image:
         return image.text["Title"]
@@ -122,6 +128,29 @@ def test_drawings_of_other_domains(env_id: str, tmp_path: Path) -> None:
         "h_sn_given_z.png": vis._draw_h_sn_given_z(env_id, params, data, rng, "head"),
         "h_z.png": vis._draw_h_z(data, "head"),
     }
+    # What is plotted is the data: each body's (x, y) per skill-terminating state (QR: the 2x2
+    # body's centre (col + 1, row + 1), jittered), the skills and the posterior samples.
+    if env_id == "mountain_car":
+        bodies = [states[:, :2]]
+    elif env_id == "qr_pnp":
+        bodies = [states[:, [1, 0]] + 1.0, states[:, [3, 2]] + 1.0]
+    else:
+        bodies = [states[:, :2], states[:, 2:4]]
+    jitter = vis.QR_JITTER + 1e-6 if env_id.startswith("qr") else 1e-6
+    plotted = _points(figures["h_sn.png"])
+    assert len(plotted) == len(bodies)
+    for got, want in zip(plotted, bodies, strict=True):
+        assert got.shape == want.shape and np.all(np.abs(got - want) <= jitter)
+    plotted = _points(figures["h_sn_given_z.png"])
+    per_skill = [b.reshape(4, 12, 2) for b in bodies]
+    repeated = [per_skill[j][i] for i in range(4) for j in range(len(bodies))]
+    assert len(plotted) == len(repeated) + len(bodies)  # and the start, per body
+    for got, want in zip(plotted, repeated, strict=False):
+        assert got.shape == want.shape and np.all(np.abs(got - want) <= jitter)
+    plotted = _points(figures["h_z.png"])
+    for i in range(4):
+        np.testing.assert_allclose(plotted[2 * i], data.z[i : i + 1, :2])
+        np.testing.assert_allclose(plotted[2 * i + 1], data.post_z[i, :, :2])
     _assert_pngs([vis._save(fig, tmp_path / name) for name, fig in figures.items()], ENTROPY)
 
 
