@@ -83,8 +83,16 @@ def _score(algo, env, state):
     return r.mi_nats
 
 
-@pytest.mark.parametrize("mode", ["candidate", "current"])
-def test_critic_slopes_agree_with_finite_difference_gradient(mode):
+@pytest.mark.parametrize(
+    ("mode", "critic", "fit"),
+    [
+        ("candidate", "linear", "head"),
+        ("current", "linear", "head"),
+        ("candidate", "mlp", "head"),
+        ("candidate", "linear", "full"),
+    ],
+)
+def test_critic_slopes_agree_with_finite_difference_gradient(mode, critic, fit):
     """Sign agreement of the critics' slopes (actor frozen) with a finite-difference MI gradient.
 
     The reference gradient is a central difference of Ĩ under one posterior fitted to the greedy
@@ -97,6 +105,8 @@ def test_critic_slopes_agree_with_finite_difference_gradient(mode):
         "method.phi_actor_lr=0",
         "method.policy_hidden=[4]",
         f"method.posterior={mode}",
+        f"method.critic={critic}",
+        f"method.candidate_fit={fit}",
         "method.batch=64",
         "method.critic_rate=0.02",
     )
@@ -104,7 +114,7 @@ def test_critic_slopes_agree_with_finite_difference_gradient(mode):
     step = jax.jit(algo.update)
     for i in range(300):
         state, _ = step(state, jax.random.PRNGKey(i))
-    slope = np.asarray(state.critic.params[:, 1])
+    slope = np.asarray(algo._critic_slope(state.critic))
 
     phi, pi = algo.greedy(state)
     noise = sample_noise(jax.random.PRNGKey(99), 8192, 2, 5, env.action_size)
@@ -138,7 +148,9 @@ def test_critic_slopes_agree_with_finite_difference_gradient(mode):
     grad = np.array([float(fd(i)) for i in range(algo.num_params)])
     big = np.abs(grad) >= np.median(np.abs(grad))
     agree = float(np.mean(np.sign(grad[big]) == np.sign(slope[big])))
-    print(f"{mode}: sign agreement on the largest half of |FD gradient|: {agree:.2f}")
+    print(
+        f"{mode}/{critic}/{fit}: sign agreement on the largest half of |FD gradient|: {agree:.2f}"
+    )
     assert agree >= 0.7
 
 

@@ -257,14 +257,18 @@ class SkillsetEmpowerment:
         return Critic(w, s), jnp.mean(before)
 
     def _critic_slope(self, critic: Critic) -> jax.Array:
-        """dQ_i/dΔ at the greedy value (Δ = 0), [K], nats per perturbation step."""
+        """The critics' slopes at the greedy value, [K], nats per perturbation step: b_i of the
+        linear critics; for MLP critics the central difference (Q_i(+1) − Q_i(−1))/2 over the
+        only offsets they are fitted at (their derivative at 0 is not determined by two points;
+        docs/decisions.md)."""
         if self.hp.critic == "linear":
             return critic.params[:, 1]
 
-        def dq(w):
-            return jax.grad(lambda x: mlp_apply(self.critic_spec, w, x[None])[0])(0.0)
+        def chord(w):
+            q = mlp_apply(self.critic_spec, w, jnp.array([[1.0], [-1.0]]))[:, 0]
+            return 0.5 * (q[0] - q[1])
 
-        return jax.vmap(dq)(critic.params)
+        return jax.vmap(chord)(critic.params)
 
     # ----------------------------------------------------------------------------------- update
     def update(self, state: SEState, key: jax.Array) -> tuple[SEState, dict[str, jax.Array]]:
