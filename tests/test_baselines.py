@@ -123,3 +123,38 @@ def test_policy_skill_gain_scales_only_the_condition_rows() -> None:
     ratio = np.ones(algo.policy_spec.num_params)
     ratio[obs * hidden : (obs + algo.condition_size) * hidden] = 4.0
     np.testing.assert_allclose(gained, plain * ratio, rtol=1e-6)
+
+
+def test_rig_encoder_carries_the_agents_cell() -> None:
+    """A linear probe from the VAE's latent means to the agent's cell, on held-out reachable
+    observations: R² ≥ 0.15 and clearly above the untrained encoder's (measured 0.19 against
+    0.10 here; 0.46 with the shipped VAE sizes); an encoder that ignores its input reads 0."""
+    cfg = load_pipeline(RIG, ["method.vae_samples=2048", "method.vae_steps=800"])
+    env = cfg.env.make()
+    algo = make_algorithm(env, env.default_params, cfg.method)
+
+    def observations(key, n):  # as env.reachable_observation draws them, with their cells
+        keys = jax.random.split(key, n)
+        obs = jax.vmap(env.reachable_observation, (0, None))(keys, env.default_params)
+        cells = jax.vmap(lambda k: jax.random.randint(jax.random.split(k)[0], (1, 2), 0, 11))(keys)
+        return obs, cells[:, 0].astype(jnp.float32)
+
+    def probe_r2(params) -> float:
+        x, cells = observations(jax.random.PRNGKey(7), 2048)
+        mean, _ = algo.vae.encode(params, x)
+        a = jnp.concatenate([mean, jnp.ones((len(x), 1))], 1)
+        w = jnp.linalg.lstsq(a[:1024], cells[:1024])[0]
+        residual = cells[1024:] - a[1024:] @ w
+        return 1.0 - float(
+            jnp.sum(residual**2) / jnp.sum((cells[1024:] - cells[1024:].mean(0)) ** 2)
+        )
+
+    hp = cfg.method
+    data, _ = observations(jax.random.PRNGKey(1), hp.vae_samples)
+    params, _ = train_vae(
+        algo.vae, jax.random.PRNGKey(2), data, hp.vae_steps, hp.vae_batch, hp.vae_lr
+    )
+    untrained = algo.vae.init(jax.random.PRNGKey(2))
+    trained_r2, untrained_r2 = probe_r2(params), probe_r2(untrained)
+    print(f"linear probe R² of the agent's cell: {trained_r2:.2f} (untrained {untrained_r2:.2f})")
+    assert trained_r2 >= 0.15 and trained_r2 > untrained_r2 + 0.05
