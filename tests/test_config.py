@@ -159,6 +159,23 @@ ERRORS = [
     (MINIMAL, ["train..updates=3"], "--set", "expected KEY=VALUE"),
     (MINIMAL, ["name.x=1"], "--set", "name is not a mapping"),
     (MINIMAL, ["train.updates=[1"], "--set", "VALUE is not valid YAML"),
+    # train.devices and seed
+    (MINIMAL, ["train.devices=0"], "train.devices", ">= 1, got 0"),
+    (MINIMAL, ["train.devices=all"], "train.devices", "matching auto, got 'all'"),
+    (MINIMAL, ["seed=-1"], "seed", ">= 0 and < 4294967296, got -1"),
+    (MINIMAL, [f"seed={2**32}"], "seed", f"got {2**32}"),
+    # the cross-section rules (one section's value needs another's)
+    (MINIMAL, ["method.net=keypoint"], "method.net", "declares no image_shape (use mlp)"),
+    (MINIMAL, ["eval.posterior_net=keypoint"], "eval.posterior_net", "declares no image_shape"),
+    (MINIMAL, ["method.id=rig"], "method.id", "rig needs the environment's reachable"),
+    (MINIMAL, ["method.id=gcrl", "env.id=qr_nav"], "method.id", "gcrl needs a reachable-goal"),
+    (MINIMAL, ["method.id=gcrl", "method.skill_dim=3"], "method.skill_dim", "must be 2"),
+    (
+        MINIMAL,
+        ["stages=[train, hier_policy]", "hier_policy.task=reach_flag"],
+        "hier_policy.task",
+        "no task 'reach_flag' for env four_rooms_nav",
+    ),
 ]
 ERRORS_IDS = [f"{i}-{case[2] or case[3]}" for i, case in enumerate(ERRORS)]
 

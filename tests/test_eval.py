@@ -132,6 +132,7 @@ def _broken(run_dir: Path, tmp_path: Path, how: str) -> Path:
         ("corrupt", [], "cannot restore checkpoint"),
         ("bad config", [], "config.yaml: method.batch: expected an integer >= 2, got -1"),
         ("not a run", [], "neither a run directory"),
+        ("ok", ["--export-samples", "/no/such/folder/x"], "no such directory /no/such/folder"),
     ],
 )
 def test_eval_errors_are_one_line(

@@ -152,6 +152,15 @@ def test_hier_policy_smoke(run_dir: Path) -> None:
     assert "trained" in result.stdout and "success" in result.stdout
 
 
+def test_hier_policy_out_must_not_be_a_file(run_dir: Path, tmp_path: Path) -> None:
+    (tmp_path / "afile").write_text("")
+    args = ["hier-policy", str(run_dir), "--out", str(tmp_path / "afile"), "--iterations", "1"]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 2
+    [line] = result.stderr.splitlines()
+    assert "--out" in line and "is a file; give a directory" in line
+
+
 def test_hier_policy_rejects_a_task_of_another_domain(run_dir: Path) -> None:
     result = runner.invoke(app, ["hier-policy", str(run_dir), "--task", "reach_cell"])
     assert result.exit_code == 2
