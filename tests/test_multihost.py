@@ -79,19 +79,28 @@ def test_two_process_run_matches_one_process_and_resumes(tmp_path: Path) -> None
         assert r.returncode == 0, r.stderr[-3000:]
     assert "devices: cpu:0, cpu:" in results[0].stdout  # one device of each process
     assert "devices:" not in results[1].stdout and "trained" not in results[1].stdout
-    subprocess.run([*TRAIN, *SETS, "--run-dir", str(single)], cwd=ROOT, env=_env(), check=True)
+    six = ["--set", "train.updates=6"]
+    subprocess.run(
+        [*TRAIN, *SETS, *six, "--run-dir", str(single)], cwd=ROOT, env=_env(), check=True
+    )
+
+    def assert_same(a: dict[int, dict], b: dict[int, dict]) -> None:
+        for update in a:
+            for key in ("mi_train", "phi", "critic_loss"):
+                np.testing.assert_allclose(a[update][key], b[update][key], rtol=1e-4, atol=1e-5)
 
     a, b = _metrics(multi), _metrics(single)
-    assert sorted(a) == sorted(b) == [1, 2, 3, 4]  # one line per update: written once
-    for update in a:
-        for key in ("mi_train", "phi", "critic_loss"):
-            np.testing.assert_allclose(a[update][key], b[update][key], rtol=1e-4, atol=1e-5)
+    assert sorted(a) == [1, 2, 3, 4]  # one line per update: written once
+    assert_same(a, b)
     assert sorted(int(p.name) for p in (multi / "checkpoints").iterdir()) == [0, 2, 4]
 
-    # The two-process checkpoint resumes in one process on one device.
-    more = [*TRAIN, *SETS, "--set", "train.updates=6", "--run-dir", str(multi), "--resume"]
+    # The two-process checkpoint resumes in one process on one device, and continues as the
+    # one-process run did.
+    more = [*TRAIN, *SETS, *six, "--run-dir", str(multi), "--resume"]
     subprocess.run(more, cwd=ROOT, env=_env(), check=True)
-    assert sorted(_metrics(multi)) == [1, 2, 3, 4, 5, 6]
+    a = _metrics(multi)
+    assert sorted(a) == sorted(b) == [1, 2, 3, 4, 5, 6]
+    assert_same(a, b)
 
 
 def test_multihost_flags_errors(tmp_path: Path) -> None:
