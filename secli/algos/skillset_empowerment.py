@@ -464,7 +464,8 @@ class SkillsetEmpowerment:
         convs = jnp.concatenate([pi[None, :conv_size], pi[:conv_size] + eye, pi[:conv_size] - eye])
         variant = jnp.where(index < conv_size, 1 + index + conv_size * (delta < 0), 0)  # [C]
         backgrounds = jax.vmap(jax.vmap(lambda k: env.background(k, p)))(noise.env_keys)
-        stats = jax.vmap(lambda w: image_stats(spec, w, backgrounds))(convs)  # [V, n, B, ...]
+        # The policy reads the observations after steps 1 .. n-1 (not s_n): [V, n-1, B, ...].
+        stats = jax.vmap(lambda w: image_stats(spec, w, backgrounds[:-1]))(convs)
         obs0, state0 = env.reset(jax.random.PRNGKey(0), p)
         count, batch = index.shape[0], noise.u.shape[0]
 
@@ -488,12 +489,15 @@ class SkillsetEmpowerment:
         zc = jnp.broadcast_to(z, (count,) + z.shape)
         transition = jax.vmap(jax.vmap(env.transition, (0, 0, 0, None)), (None, 0, 0, None))
 
+        def act(keypoints, state, keys, eps):  # one primitive step of every candidate's skills
+            x = jnp.concatenate([keypoints, zc], -1)
+            mean = apply_perturbed(spec.head, pi[conv_size:], head_index, head_delta, x)
+            return transition(keys, state, mean + hp.sigma0 * eps, p)
+
         def body(carry, xs):
             keypoints, state = carry
             keys, eps, stats_t = xs
-            x = jnp.concatenate([keypoints, zc], -1)
-            mean = apply_perturbed(spec.head, pi[conv_size:], head_index, head_delta, x)
-            state = transition(keys, state, mean + hp.sigma0 * eps, p)
+            state = act(keypoints, state, keys, eps)
             return (policy_keypoints(stats_t, state), state), None
 
         start = jax.vmap(lambda w: spec.keypoints(w, obs0))(convs)[variant]  # [C, 2K]
@@ -501,8 +505,10 @@ class SkillsetEmpowerment:
             jnp.broadcast_to(start[:, None], (count, batch, start.shape[-1])),
             jax.tree.map(lambda a: jnp.broadcast_to(a, (count, batch) + a.shape), state0),
         )
-        steps = (noise.env_keys, noise.action_eps, jax.tree.map(lambda a: a.swapaxes(0, 1), stats))
-        (_, state_n), _ = jax.lax.scan(body, carry, steps)
+        keys, eps = noise.env_keys, noise.action_eps
+        steps = (keys[:-1], eps[:-1], jax.tree.map(lambda a: a.swapaxes(0, 1), stats))
+        (keypoints, state), _ = jax.lax.scan(body, carry, steps)
+        state_n = act(keypoints, state, keys[-1], eps[-1])
 
         # The base posterior's features of every candidate's s_n, on the last step's background.
         trunk, trunk_params, _ = post.split_head(self.post_spec, psi)
