@@ -336,13 +336,17 @@ def _terminate_as_interrupt() -> Iterator[None]:
 @contextlib.contextmanager
 def _out_of_memory_named(cfg: PipelineConfig, *extra: str) -> Iterator[None]:
     """An out-of-memory error becomes one line naming the config's sizes (network widths, batch,
-    sample counts) and `extra` ones."""
+    sample counts) and `extra` ones; a full disk, which tensorstore reports alike, says so."""
     try:
         yield
     except Exception as e:
         first = (str(e).strip().splitlines() or [""])[0][:160]
         if not (isinstance(e, MemoryError) or first.startswith("RESOURCE_EXHAUSTED")):
             raise
+        if "writing" in first.lower():  # tensorstore reports a full disk as RESOURCE_EXHAUSTED
+            raise UserError(
+                f"cannot write ({first}): free some disk space, then continue with --resume"
+            ) from None
         sizes = [
             f"method.{f.name}={_plain(getattr(cfg.method, f.name))}"
             for f in dataclasses.fields(cfg.method)
