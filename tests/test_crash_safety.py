@@ -71,15 +71,6 @@ def _logged(run_dir: Path) -> bool:
     return path.exists() and path.stat().st_size > 0
 
 
-@pytest.fixture(scope="module")
-def reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """An uninterrupted run of 20 updates (checkpoints 0, 10, 15, 20)."""
-    run_dir = tmp_path_factory.mktemp("reference") / "run"
-    result = _train(run_dir)
-    assert result.exit_code == 0, result.output
-    return run_dir
-
-
 # ------------------------------------------------------------------------------------- the lock
 def test_a_live_run_directory_is_refused_and_left_alone(tmp_path: Path, reference: Path) -> None:
     run_dir = tmp_path / "run"

@@ -57,15 +57,6 @@ def _patch_step(monkeypatch: pytest.MonkeyPatch, wrap) -> None:
     monkeypatch.setattr(stages, "build_core", core)
 
 
-@pytest.fixture(scope="module")
-def reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """An uninterrupted 20-update run."""
-    run_dir = tmp_path_factory.mktemp("reference") / "run"
-    result = _train(run_dir)
-    assert result.exit_code == 0, result.output
-    return run_dir
-
-
 def test_train_writes_the_run_directory(reference: Path) -> None:
     assert load_pipeline(reference / "config.yaml") == load_pipeline(SMOKE)
     lines = _metrics(reference)
@@ -158,12 +149,14 @@ def test_force_refuses_a_directory_secli_did_not_write(tmp_path: Path, config) -
     assert precious.read_bytes() == b"weights"
 
 
-def test_resume_of_a_finished_run_says_so(reference: Path) -> None:
-    before = (reference / "metrics.jsonl").read_text()
-    result = _train(reference, "--resume")
+def test_resume_of_a_finished_run_says_so(tmp_path: Path, reference: Path) -> None:
+    run_dir = tmp_path / "run"
+    shutil.copytree(reference, run_dir)
+    before = (run_dir / "metrics.jsonl").read_text()
+    result = _train(run_dir, "--resume")
     assert result.exit_code == 0, result.output
     assert "already trained to update 20" in result.stdout
-    assert (reference / "metrics.jsonl").read_text() == before
+    assert (run_dir / "metrics.jsonl").read_text() == before
 
 
 @pytest.mark.parametrize(
