@@ -13,13 +13,6 @@ runs=(
   "kp-nav-s2|pipelines/qr_nav.yaml|5 10|seed=2 eval.repeats=2"
   "kp-pnp-s1|pipelines/qr_pnp.yaml|30|seed=1 eval.repeats=2"
   "kp-pnp-s2|pipelines/qr_pnp.yaml|30|seed=2 eval.repeats=2"
-  # Table 1, QR half, at equal wall clock (10 minutes on qr_nav): the baselines with the same
-  # keypoint networks, and the eq. 7 ablation.
-  "vic-nav-s0|pipelines/vic_qr_nav_quick.yaml|5 10|eval.repeats=2"
-  "current-nav-s0|pipelines/qr_nav.yaml|10|method.posterior=current eval.repeats=2"
-  "rig-nav-s0|pipelines/rig_qr_nav_quick.yaml|10|eval.repeats=2"
-  "vic-nav-s1|pipelines/vic_qr_nav_quick.yaml|10|seed=1 eval.repeats=2"
-  "vic-nav-s2|pipelines/vic_qr_nav_quick.yaml|10|seed=2 eval.repeats=2"
 )
 done_already() {  # label, last budget: is that budget recorded?
   python - "$out" "$1" "$2" <<'PY'

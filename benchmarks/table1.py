@@ -1,14 +1,14 @@
-"""The paper's Table 1 on this machine: every (domain, method) quick pipeline over several seeds.
+"""The paper's Table 1 on this machine: every (domain, method) over several seeds.
 
     python benchmarks/table1.py --seeds 0 1 2 [--only four_rooms_nav ...] [--methods vic ...]
 
-Each run trains its pipeline's `train.updates` in `checkpoints/table1/<pipeline>-s<seed>/` and is
-scored by the common protocol (`secli eval`).  Its result is appended to
+Each run trains in `checkpoints/table1/<pipeline>[-<budget>][-current]-s<seed>/` (budgets:
+`DOMAINS`) and is scored by the common protocol (`secli eval`).  Its result is appended to
 `benchmarks/results/table1_runs.jsonl` (committed), and `secli report`'s aggregation over every
 line there writes `benchmarks/results/table1.{md,json}`.  Resumable, also on a fresh machine: a
 run already in table1_runs.jsonl is skipped, an evaluated run directory is recorded, a partly
-trained one resumes from its latest checkpoint.  It takes hours on 2 cores (the QR Skillset
-Empowerment runs dominate: about 1.3 s per update).
+trained one resumes from its latest checkpoint.  It takes hours on 2 cores (the QR runs
+dominate: 10 or 30 minutes each, plus the evaluations).
 """
 
 from __future__ import annotations
@@ -25,20 +25,26 @@ from secli.jsonl import read_records
 from secli.stages import CHECKPOINTS, EVALS, evaluate_run, train
 
 ROOT = Path(__file__).parents[1]
-# (method, pipeline, --set overrides): the methods of the paper's Table 1 plus the eq. 7 ablation.
+# Budgets: the four-rooms runs train their quick pipeline's `train.updates`; the QR runs train for
+# equal wall clock (`train.minutes`; 10 on qr_nav, 30 on qr_pnp), Skillset Empowerment with its
+# shipped pipeline and the baselines with theirs, all with the same keypoint networks.
+_NO_CAP = "train.updates=100000000"  # the minutes stop the run
+DOMAINS = [  # (domain, baseline, Skillset Empowerment's pipeline, budget overrides, run tag)
+    ("four_rooms_nav", "gcrl", "four_rooms_nav_quick.yaml", [], ""),
+    ("four_rooms_pnp", "gcrl", "four_rooms_pnp_quick.yaml", [], ""),
+    ("qr_nav", "rig", "qr_nav.yaml", ["train.minutes=10", _NO_CAP], "-10min"),
+    ("qr_pnp", "rig", "qr_pnp.yaml", ["train.minutes=30", _NO_CAP], "-30min"),
+]
+# (method, pipeline, --set overrides, run tag): the methods of the paper's Table 1 plus the eq. 7
+# ablation.
 RUNS = [
-    (method, f"{prefix}{domain}_quick.yaml", overrides)
-    for domain, baseline in [
-        ("four_rooms_nav", "gcrl"),
-        ("four_rooms_pnp", "gcrl"),
-        ("qr_nav", "rig"),
-        ("qr_pnp", "rig"),
-    ]
-    for method, prefix, overrides in [
-        ("skillset_empowerment", "", []),
-        ("current", "", ["method.posterior=current"]),
-        ("vic", "vic_", []),
-        (baseline, f"{baseline}_", []),
+    (method, pipeline, [*overrides, *budget], tag + suffix)
+    for domain, baseline, ours, budget, tag in DOMAINS
+    for method, pipeline, overrides, suffix in [
+        ("skillset_empowerment", ours, [], ""),
+        ("current", ours, ["method.posterior=current"], "-current"),
+        ("vic", f"vic_{domain}_quick.yaml", [], ""),
+        (baseline, f"{baseline}_{domain}_quick.yaml", [], ""),
     ]
 ]
 
@@ -63,21 +69,19 @@ def main() -> None:
     args = ap.parse_args()
     runs_file = args.out.with_name("table1_runs.jsonl")
     runs_file.parent.mkdir(parents=True, exist_ok=True)
-    for method, pipeline, overrides in RUNS:
+    for method, pipeline, overrides, tag in RUNS:
         if args.methods and method not in args.methods:
             continue
         for seed in args.seeds:
             cfg = load_pipeline(ROOT / "pipelines" / pipeline, [*overrides, f"seed={seed}"])
             if args.only and cfg.env.id not in args.only:
                 continue
-            tag = "-current" if overrides else ""
             run_dir = args.root / f"{Path(pipeline).stem}{tag}-s{seed}"
             if run_dir.name in _read_results(runs_file):  # reread: another process may add
                 continue
-            evaluated = {r["update"] for r in read_records(run_dir / EVALS)}
-            if cfg.train.updates not in evaluated:
-                resume = (run_dir / CHECKPOINTS).is_dir()
-                train(cfg, run_dir, resume=resume, force=not resume)
+            resume = (run_dir / CHECKPOINTS).is_dir()
+            trained = train(cfg, run_dir, resume=resume, force=not resume)  # quick if finished
+            if trained.update not in {r["update"] for r in read_records(run_dir / EVALS)}:
                 evaluate_run(run_dir)
             (result,) = report.collect([run_dir])
             print(f"{run_dir.name}: {result.mi_nats:.3f} nats", flush=True)

@@ -453,8 +453,9 @@ def _on_interrupt(
 
 def _print_train(result: Any) -> None:
     if result.trained:
+        limit = "train.minutes reached, " if result.update < result.updates else ""
         typer.echo(
-            f"trained to update {result.update}/{result.updates} ({result.wall_s:.1f} s of"
+            f"trained to update {result.update}/{result.updates} ({limit}{result.wall_s:.1f} s of"
             f" training in all); evaluate with: secli eval {shlex.quote(str(result.run_dir))}"
         )
 

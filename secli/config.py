@@ -282,6 +282,12 @@ class TrainConfig:
     checkpoint_every: int = param(100, "Save a checkpoint every this many updates.", ge=1)
     keep: int = param(3, "Number of most recent checkpoints kept.", ge=1)
     log_every: int = param(10, "Log metrics every this many updates.", ge=1)
+    minutes: float = param(
+        0.0,
+        "Also stop, with a checkpoint, at the first log line once the run has trained this many"
+        " minutes (its wall_s, all sessions); 0: no time limit.",
+        ge=0,
+    )
     devices: int | str = param(
         1,
         "Devices to shard the per-coordinate work over: a count, or auto (all).",

@@ -183,7 +183,8 @@ def train(
     force: bool = False,
     console: Console | None = None,
 ) -> TrainResult:
-    """Train `cfg.method` for `cfg.train.updates` updates in `run_dir`.
+    """Train `cfg.method` for `cfg.train.updates` updates in `run_dir`, or until the run has
+    trained `cfg.train.minutes` (checked at log lines; then a checkpoint of that update).
 
     A fresh run refuses a directory that already holds one unless `force` (which deletes only
     secli's files there: `RUN_OUTPUTS`).  `resume`
@@ -244,7 +245,7 @@ def _train(
             abstract = jax.eval_shape(core.init, jax.random.PRNGKey(cfg.seed))
             if primary:
                 for note in ckpt.set_aside_damaged(abstract, run_dir / DAMAGED):
-                    console.print(f"warning: {note}", markup=False, highlight=False, soft_wrap=True)
+                    _say(console, f"warning: {note}")
             distributed.barrier("secli-checkpoints-checked")
             ckpt.reload()
             state, meta = ckpt.restore(abstract)
@@ -252,14 +253,24 @@ def _train(
             base_key = jnp.asarray(meta["key"], jnp.uint32)
         if primary:
             _truncate_metrics(run_dir / METRICS, start)
-        if start >= total:
-            console.print(f"{run_dir}: already trained to update {start} (train.updates = {total})")
+        minutes = cfg.train.minutes
+        if start >= total or distributed.agree(0 < minutes <= wall / 60):
+            limit = f"train.updates = {total}" if start >= total else f"train.minutes = {minutes}"
+            _say(console, f"{run_dir}: already trained to update {start} ({limit})")
             return TrainResult(run_dir, start, total, 0, wall)
         names = ", ".join(str(d) for d in devices)
-        console.print(f"devices: {names}   |π| = {core.algo.num_params} parameters")
-        console.print(f"training {cfg.name}: updates {start} -> {total}   run dir: {run_dir}")
-        wall = _loop(cfg, core, ckpt, state, base_key, start, wall, run_dir, console)
-    return TrainResult(run_dir, total, total, total - start, wall)
+        _say(console, f"devices: {names}   |π| = {core.algo.num_params} parameters")
+        budget = f" or {minutes:g} minutes of training" if minutes else ""
+        _say(
+            console, f"training {cfg.name}: updates {start} -> {total}{budget}   run dir: {run_dir}"
+        )
+        done, wall = _loop(cfg, core, ckpt, state, base_key, start, wall, run_dir, console)
+    return TrainResult(run_dir, done, total, done - start, wall)
+
+
+def _say(console: Console, line: str) -> None:
+    """Print `line` as it is: no rich markup or highlighting, not wrapped (paths stay whole)."""
+    console.print(line, markup=False, highlight=False, soft_wrap=True)
 
 
 def _loop(
@@ -273,8 +284,11 @@ def _loop(
     run_dir: Path,
     console: Console,
 ) -> float:
-    """The update loop from `start` to `train.updates`; returns the run's wall seconds."""
+    """The update loop from `start` to `train.updates` (or `train.minutes`); returns (updates
+    done, the run's wall seconds)."""
     total, log_every, every = cfg.train.updates, cfg.train.log_every, cfg.train.checkpoint_every
+    budget_s = 60 * cfg.train.minutes if cfg.train.minutes else math.inf
+    out_of_time = False
     t0 = time.perf_counter()
     last_done, last_t = start, t0
     carry = (state, start, {})  # replaced in ONE assignment, so Ctrl-C never splits it
@@ -300,10 +314,14 @@ def _loop(
                         out.flush()
                     progress.log(record)
                     last_done, last_t = done, now
-                if done % every == 0 or done == total:
+                    if budget_s < math.inf:  # checked after the host sync: the device is done
+                        out_of_time = distributed.agree(wall0 + now - t0 >= budget_s)
+                if done % every == 0 or done == total or out_of_time:
                     if not bool(core.finite(state)):
                         raise _diverged(done, "state", ckpt)
                     ckpt.save(done, state, _meta(done, base_key, wall0 + time.perf_counter() - t0))
+                if out_of_time:
+                    break
     except KeyboardInterrupt:
         state, done, _ = carry
         ckpt.wait()
@@ -312,7 +330,7 @@ def _loop(
             ckpt.save(done, state, _meta(done, base_key, wall0 + time.perf_counter() - t0))
             ckpt.wait()
         raise Interrupted(done, run_dir, saved) from None
-    return wall0 + time.perf_counter() - t0
+    return carry[1], wall0 + time.perf_counter() - t0
 
 
 @contextlib.contextmanager

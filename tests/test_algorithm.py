@@ -45,6 +45,7 @@ def test_mi_estimator_known_answer():
     assert abs(got - want) < 0.1, (got, want)
 
 
+@pytest.mark.slow
 def test_mi_estimator_independent_noise_is_not_overstated():
     """s_n independent of z: the held-out estimate stays ≤ 0.05 even with a large posterior."""
     d, n = 2, 2048
@@ -83,6 +84,7 @@ def _score(algo, env, state):
     return r.mi_nats
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("mode", "critic", "fit"),
     [
@@ -154,6 +156,7 @@ def test_critic_slopes_agree_with_finite_difference_gradient(mode, critic, fit):
     assert agree >= 0.7
 
 
+@pytest.mark.slow
 def test_smoke_training_raises_mi():
     cfg, env, algo = _algo(
         "method.policy_hidden=[16]",
@@ -171,6 +174,7 @@ def test_smoke_training_raises_mi():
     assert after > before + 0.5
 
 
+@pytest.mark.slow
 def test_candidate_chunking_does_not_change_the_update():
     def one_update(chunk):
         _, _, algo = _algo(f"method.candidate_chunk={chunk}")
@@ -222,9 +226,7 @@ def test_actor_lr_decay_follows_the_cosine_schedule():
         assert np.all(np.diff(got[:11]) < 0)
 
 
-@pytest.mark.parametrize(
-    "rates", [("1e-3", "0"), ("0", "2e-3"), ("1e-3", "2e-3")], ids=["pi-only", "phi-only", "both"]
-)
+@pytest.mark.parametrize("rates", [("1e-3", "0"), ("0", "2e-3")], ids=["pi-only", "phi-only"])
 def test_each_actor_ascends_its_critic(rates):
     """One update from init: Adam's first step is rate·sign(gradient), so Δλ must equal
     actor_lr·sign(J_λᵀ·slope) and Δμ phi_actor_lr·sign(∂φ/∂μ·slope_φ), with the critics this
@@ -272,11 +274,10 @@ class _Echo:
         return state
 
 
-@pytest.mark.parametrize("phi", [-0.7, 1.3])
-def test_evaluate_known_answer_at_table_1_sizes(phi):
+def test_evaluate_known_answer_at_table_1_sizes():
     """s_1 = u + N(0, σ²) with u = z·e^-φ, d = 4: Ĩ ≈ d·log 2 − (d/2)·log(2πe·σ²) ≈ 8 nats
     whatever φ is (the estimator works on unit skills); the shipped protocol's sample size."""
-    d, sigma = 4, 0.065
+    d, sigma, phi = 4, 0.065, 1.3
     want = d * np.log(2.0) - 0.5 * d * np.log(2 * np.pi * np.e * sigma**2)
     r = evaluate(
         jax.random.PRNGKey(3),

@@ -1,4 +1,4 @@
-"""Brax Ant: a few Skillset Empowerment updates, eval and the torso figure (needs the extra)."""
+"""Brax Ant: a few Skillset Empowerment updates and an evaluation (needs the brax extra)."""
 
 from __future__ import annotations
 
@@ -11,18 +11,22 @@ from typer.testing import CliRunner
 
 from secli.cli import app
 
+pytestmark = pytest.mark.slow  # every test here starts processes or compiles for long
+
 pytest.importorskip("brax", reason="the brax extra is not installed: pip install -e '.[brax]'")
 warnings.filterwarnings("ignore", message="Brax System")
 
 SMOKE = Path(__file__).parents[1] / "pipelines" / "ant_smoke.yaml"
 
 
-def test_ant_trains_evaluates_and_draws_the_torso(tmp_path: Path) -> None:
+def test_ant_trains_and_evaluates(tmp_path: Path) -> None:
+    """Train and eval on the real physics; its torso drawing is tested on synthetic states
+    (tests/test_visualize.py), since each Brax rollout function compiles for 12–27 s here."""
     run_dir = tmp_path / "ant"
-    result = CliRunner().invoke(app, ["run", str(SMOKE), "--run-dir", str(run_dir)])
+    args = ["run", str(SMOKE), "--run-dir", str(run_dir), "--set", "stages=[train, eval]"]
+    result = CliRunner().invoke(app, args)
     assert result.exit_code == 0, result.output
     [record] = [json.loads(line) for line in (run_dir / "eval.jsonl").read_text().splitlines()]
     assert record["env"] == "ant" and record["update"] == 3
-    assert (run_dir / "figures" / "h_sn.png").stat().st_size > 10_000
     metrics = (run_dir / "metrics.jsonl").read_text().splitlines()
     assert len(metrics) == 3 and all(json.loads(m)["update"] for m in metrics)

@@ -41,6 +41,7 @@ def _train_bound(pipeline: Path, overrides: list[str], updates: int = 600):
     return state, np.mean(bound[:20]), np.mean(bound[-50:])
 
 
+@pytest.mark.slow
 def test_vic_raises_its_own_objective() -> None:
     state, first, last = _train_bound(VIC, SMALL)
     assert first < 0.0 < 1.0 < last, (first, last)  # no information at first (≈ -0.35 for d = 2)
@@ -51,6 +52,7 @@ def jnp_max_abs(x) -> float:
     return float(np.max(np.abs(np.asarray(x))))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pipeline", [VIC, GCRL, RIG], ids=["vic", "gcrl", "rig"])
 def test_run_trains_and_evaluates(tmp_path: Path, pipeline: Path) -> None:
     run_dir = tmp_path / "run"
@@ -93,14 +95,11 @@ def test_gcrl_raises_its_own_objective() -> None:
     assert last > first + 5.0, (first, last)
 
 
-def test_rig_fits_its_vae_and_scores_latent_goals() -> None:
+@pytest.mark.slow
+def test_rig_scores_latent_goals() -> None:
     cfg = load_pipeline(RIG, [*SMALL[:2], *TINY_VAE])
     env = cfg.env.make()
     algo = make_algorithm(env, env.default_params, cfg.method)
-    keys = jax.random.split(jax.random.PRNGKey(1), 256)
-    data = jax.vmap(env.reachable_observation, (0, None))(keys, env.default_params)
-    params, losses = train_vae(algo.vae, jax.random.PRNGKey(2), data, 300, 64, 1e-3)
-    assert float(losses[-20:].mean()) < float(losses[:20].mean()) - 50.0  # the ELBO improves
     u = jnp.array([[-1.0, -0.5, 0.0, 1.0]])
     np.testing.assert_allclose(latent_goal(u)[0, 1:3], [-0.6745, 0.0], atol=1e-3)  # probit
     assert np.all(np.isfinite(latent_goal(u)))
@@ -125,6 +124,7 @@ def test_policy_skill_gain_scales_only_the_condition_rows() -> None:
     np.testing.assert_allclose(gained, plain * ratio, rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_rig_encoder_carries_the_agents_cell() -> None:
     """A linear probe from the VAE's latent means to the agent's cell, on held-out reachable
     observations: R² ≥ 0.15 and clearly above the untrained encoder's (measured 0.19 against
@@ -151,9 +151,10 @@ def test_rig_encoder_carries_the_agents_cell() -> None:
 
     hp = cfg.method
     data, _ = observations(jax.random.PRNGKey(1), hp.vae_samples)
-    params, _ = train_vae(
+    params, losses = train_vae(
         algo.vae, jax.random.PRNGKey(2), data, hp.vae_steps, hp.vae_batch, hp.vae_lr
     )
+    assert float(losses[-20:].mean()) < float(losses[:20].mean()) - 50.0  # the ELBO improves
     untrained = algo.vae.init(jax.random.PRNGKey(2))
     trained_r2, untrained_r2 = probe_r2(params), probe_r2(untrained)
     print(f"linear probe R² of the agent's cell: {trained_r2:.2f} (untrained {untrained_r2:.2f})")

@@ -104,6 +104,7 @@ def test_a_refused_start_leaves_no_folder(tmp_path: Path) -> None:
 
 
 # ---------------------------------------------------------------------------------- signals
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_a_signal_saves_a_checkpoint_and_prints_the_resume_command(
     tmp_path: Path, sig: signal.Signals
@@ -122,13 +123,13 @@ def test_a_signal_saves_a_checkpoint_and_prints_the_resume_command(
     assert not (run_dir / ".secli.lock").exists()
 
 
+@pytest.mark.slow
 def test_sigkill_while_a_checkpoint_is_written_then_resume(tmp_path: Path) -> None:
     """A real SIGKILL while orbax writes a checkpoint; --resume finishes like an uninterrupted
-    run (both runs in subprocesses, so they compile alike)."""
+    run (that one in-process)."""
     updates = ("--set", "train.updates=120")
     whole = tmp_path / "whole"
-    done = _start(whole, *updates)
-    assert done.wait(timeout=300) == 0, done.communicate()[1]
+    assert _train(whole, *updates).exit_code == 0
 
     run_dir = tmp_path / "run"
     proc = _start(run_dir, *updates, "--set", "train.checkpoint_every=1")

@@ -135,6 +135,7 @@ def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return run_dir
 
 
+@pytest.mark.slow
 def test_hier_policy_smoke(run_dir: Path) -> None:
     result = runner.invoke(app, ["hier-policy", str(run_dir), "--iterations", "12"])
     assert result.exit_code == 0, result.output

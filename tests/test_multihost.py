@@ -9,8 +9,11 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from secli.jsonl import read_records
+
+pytestmark = pytest.mark.slow  # every test here starts processes or compiles for long
 
 ROOT = Path(__file__).parents[1]
 TRAIN = [sys.executable, "-m", "secli", "train", "pipelines/four_rooms_nav_smoke.yaml"]

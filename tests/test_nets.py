@@ -35,6 +35,7 @@ def test_soft_argmax_finds_a_dark_square_at_its_cell() -> None:
         np.testing.assert_allclose(got, -1.0 + 2.0 * centre / 11, atol=1e-5)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id", ["qr_nav", "qr_pnp"])
 def test_painted_keypoints_equal_the_rendered_image(env_id: str) -> None:
     """The layered shortcut equals the keypoints of the painted observation, overlaps included."""
@@ -119,6 +120,7 @@ def test_layered_candidates_equal_rendered_candidates(env_id: str) -> None:
     assert float(jnp.abs(layered[: algo.num_params] - layered[algo.num_params :]).max()) > 1e-3
 
 
+@pytest.mark.slow
 def test_image_posterior_reads_a_skill_written_into_an_image() -> None:
     """Known answer on images: a black square whose cell encodes z, on a fresh QR background
     each sample.  The keypoint posterior on the image reads within 0.15 nats of an MLP
@@ -141,6 +143,7 @@ def test_image_posterior_reads_a_skill_written_into_an_image() -> None:
     assert abs(on_images - on_cells) < 0.15, (on_images, on_cells)
 
 
+@pytest.mark.slow
 def test_qr_nav_smoke_training_raises_mi_with_keypoint_networks() -> None:
     """The shipped qr_nav design (keypoint policy and posteriors) learns within seconds."""
     cfg = load_pipeline("pipelines/qr_nav.yaml", ["method.warm_start_samples=1024"])

@@ -25,6 +25,8 @@ TINY = [
 ]
 
 
+@pytest.mark.slow
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "path",
     [pytest.param(p, marks=NEEDS_BRAX) if p.stem.startswith("ant") else p for p in PIPELINES],
@@ -44,8 +46,16 @@ def _assert_one_update_runs(cfg) -> None:
     assert all(np.isfinite(float(v)) for v in metrics.values()), metrics
 
 
-@pytest.mark.parametrize("env_id", ["four_rooms_pnp", "qr_nav", "qr_pnp", "mountain_car"])
-@pytest.mark.parametrize("posterior", ["candidate", "current"])
+@pytest.mark.parametrize(
+    ("env_id", "posterior"),
+    [
+        *(
+            (env_id, "candidate")
+            for env_id in ("four_rooms_pnp", "qr_nav", "qr_pnp", "mountain_car")
+        ),
+        ("qr_pnp", "current"),  # the eq. 7 ablation's path is the same on every domain
+    ],
+)
 def test_one_update_runs_on_every_domain(env_id, posterior):
     path = Path(__file__).parents[1] / "pipelines" / f"{env_id}_quick.yaml"
     cfg = load_pipeline(path, [*TINY, "method.policy_hidden=[2]", f"method.posterior={posterior}"])

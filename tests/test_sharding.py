@@ -8,6 +8,10 @@ import sys
 import textwrap
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.slow  # every test here starts processes or compiles for long
+
 ROOT = Path(__file__).parents[1]
 
 

@@ -242,3 +242,22 @@ def test_help_has_an_example(command: str) -> None:
     result = runner.invoke(app, [command, "--help"])
     assert result.exit_code == 0
     assert "Example: secli " + command in result.stdout
+
+
+def test_train_minutes_stops_at_a_log_line_with_a_checkpoint(tmp_path: Path) -> None:
+    """train.minutes: a budget of the run's wall_s, checked at log lines; --resume extends it."""
+    run_dir = tmp_path / "run"
+    budget = ["--set", "train.updates=1000000", "--set", "train.log_every=5"]
+    result = _train(run_dir, *budget, "--set", "train.minutes=0.0001")  # 6 ms: the first line
+    assert result.exit_code == 0, result.output
+    assert "or 0.0001 minutes of training" in result.stdout
+    assert "trained to update 5/1000000 (train.minutes reached" in result.stdout
+    assert _steps(run_dir) == [0, 5] and _metrics(run_dir)[-1]["update"] == 5
+    result = _train(run_dir, *budget, "--set", "train.minutes=0.0001", "--resume")
+    assert "already trained to update 5 (train.minutes = 0.0001)" in result.stdout
+    wall = _metrics(run_dir)[-1]["wall_s"]
+    result = _train(run_dir, *budget, "--set", f"train.minutes={(wall + 0.5) / 60}", "--resume")
+    assert result.exit_code == 0, result.output
+    lines = _metrics(run_dir)
+    assert lines[-1]["update"] > 5 and lines[-1]["wall_s"] >= wall + 0.5
+    assert lines[-2]["wall_s"] < wall + 0.5  # it stopped at the first line past the budget

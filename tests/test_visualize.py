@@ -20,7 +20,7 @@ from rich.console import Console
 from secli import posterior as post
 from secli import visualize as vis
 from secli.config import load_pipeline
-from secli.envs import make
+from secli.envs import env_class, make
 from secli.errors import UserError
 from secli.skillset import rollout, rollout_trajectory, sample_noise
 from secli.stages import train
@@ -99,6 +99,7 @@ def test_bad_input_is_a_user_error(nav: Path, tmp_path: Path) -> None:
         vis.visualize_run(tmp_path / "missing")
 
 
+@pytest.mark.slow
 def test_qr_run_writes_the_rollout_strip(tmp_path_factory: pytest.TempPathFactory) -> None:
     run_dir = _run(tmp_path_factory, "qr_nav_quick.yaml", "train.updates=0", *TINY)
     paths = vis.visualize_run(run_dir, skills=SKILLS)
@@ -106,10 +107,11 @@ def test_qr_run_writes_the_rollout_strip(tmp_path_factory: pytest.TempPathFactor
     _assert_pngs(paths, ENTROPY | {"rollout.png"})
 
 
-@pytest.mark.parametrize("env_id", ["four_rooms_pnp", "qr_pnp", "mountain_car"])
+@pytest.mark.parametrize("env_id", ["four_rooms_pnp", "qr_pnp", "mountain_car", "ant"])
 def test_drawings_of_other_domains(env_id: str, tmp_path: Path) -> None:
-    """The drawing functions take numpy arrays: synthetic states of the domains not run above."""
-    env = make(env_id)
+    """The drawing functions take numpy arrays: synthetic states of the domains not run above
+    (ant: its class only, so brax is not needed)."""
+    env = env_class(env_id)()
     rng = np.random.default_rng(0)
     box = {"mountain_car": ([-1.2, -0.07], [0.6, 0.07])}.get(env_id, (0.0, 10.0))
     states = rng.uniform(*box, (48, env.underlying_size))
@@ -130,7 +132,7 @@ def test_drawings_of_other_domains(env_id: str, tmp_path: Path) -> None:
     }
     # What is plotted is the data: each body's (x, y) per skill-terminating state (QR: the 2x2
     # body's centre (col + 1, row + 1), jittered), the skills and the posterior samples.
-    if env_id == "mountain_car":
+    if env_id in ("mountain_car", "ant"):  # the car's (x, v); the torso's (x, y)
         bodies = [states[:, :2]]
     elif env_id == "qr_pnp":
         bodies = [states[:, [1, 0]] + 1.0, states[:, [3, 2]] + 1.0]

@@ -1,0 +1,72 @@
+"""How far a run's skillset is from what a diagonal-Gaussian posterior could read, on a grid env.
+
+    python benchmarks/posterior_ceiling.py RUN_DIR [--samples 65536]
+
+Rolls out the run's latest skillset and prints: the number of distinct underlying states s_n
+and the plug-in H(S_n); the held-out Ĩ of the best diagonal Gaussian posterior per state (a
+lookup table of each state's skill mean and variance, fitted on half the rollouts, scored on the
+other half), which no Gaussian posterior on s_n can beat in expectation when s_n is discrete; and
+the protocol's fitted posterior on s_n at the run's eval.samples and at --samples.  For discrete
+underlying states only (QR); used in docs/decisions.md ("Image domains").
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import defaultdict
+
+import jax
+import numpy as np
+
+from secli.evaluate import held_out_mi, sample_skillset
+from secli.stages import eval_settings, load_skillset
+
+
+def table_posterior_mi(u: np.ndarray, states: np.ndarray) -> tuple[float, int, float]:
+    """(held-out Ĩ of the per-state Gaussian table, distinct states, plug-in H(S_n)), nats."""
+    half = len(u) // 2
+    keys = [tuple(row) for row in np.rint(states).astype(int)]
+    rows = defaultdict(list)
+    for i in range(half):
+        rows[keys[i]].append(i)
+    mean = {k: u[v].mean(0) for k, v in rows.items()}
+    var = {k: np.maximum(u[v].var(0), 1e-4) for k, v in rows.items()}
+    log_lik = [
+        np.sum(-0.5 * np.log(2 * np.pi * var[k]) - 0.5 * (u[i] - mean[k]) ** 2 / var[k])
+        if (k := keys[i]) in mean
+        else -50.0  # a state never seen in the fitting half
+        for i in range(half, len(u))
+    ]
+    counts = np.array([len(v) for v in rows.values()]) / half
+    log_p_u = -u.shape[1] * np.log(2.0)  # unit skills, uniform on [-1, 1]^d
+    return float(np.mean(log_lik) - log_p_u), len(rows), float(-(counts * np.log(counts)).sum())
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("run_dir")
+    ap.add_argument("--samples", type=int, default=65536)
+    args = ap.parse_args()
+    sk = load_skillset(args.run_dir)
+    hp, env = sk.cfg.method, sk.core.env
+    smp = sample_skillset(
+        jax.random.PRNGKey(5),
+        env,
+        sk.core.env_params,
+        sk.policy_mean,
+        sk.phi,
+        args.samples,
+        hp.sigma0,
+        hp.skill_dim,
+    )
+    mi, states, h_sn = table_posterior_mi(np.asarray(smp.u), np.asarray(smp.state_n))
+    print(f"{args.samples} rollouts: {states} distinct s_n, plug-in H(S_n) = {h_sn:.3f} nats")
+    print(f"best Gaussian posterior per s_n (table), held out: {mi:.3f} nats")
+    settings = eval_settings(sk.cfg, env, args.samples, 1)._replace(image=None)
+    for n in sorted({sk.cfg.eval.samples, args.samples}):
+        fitted = float(held_out_mi(jax.random.PRNGKey(1), smp.state_n[:n], smp.u[:n], settings))
+        print(f"protocol's fitted posterior on s_n, {n} samples: {fitted:.3f} nats")
+
+
+if __name__ == "__main__":
+    main()
