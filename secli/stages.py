@@ -187,13 +187,13 @@ def train(
     trained `cfg.train.minutes` (checked at log lines; then a checkpoint of that update).
 
     A fresh run refuses a directory that already holds one unless `force` (which deletes only
-    secli's files there: `RUN_OUTPUTS`).  `resume`
-    continues from the latest checkpoint (from update 0 if none was saved); the pipeline may
-    differ from the run's config.yaml only in `RESUMABLE_SECTIONS`, and config.yaml is rewritten
-    with the new values.  Checkpoints: update 0, every `train.checkpoint_every`, the last, and on
-    Ctrl-C or SIGTERM (then `Interrupted` is raised).  A non-finite metric or state stops
-    training with a `UserError`; the bad state is not saved.  The run directory is locked while
-    training (`secli.run_lock`): a second `train` on a live run is refused.
+    secli's files there: `RUN_OUTPUTS`).  `resume` continues from the latest checkpoint that
+    restores (from update 0 if none was saved; newer damaged ones are set aside); the pipeline
+    may differ from the run's config.yaml only in `RESUMABLE_SECTIONS`, and config.yaml is
+    rewritten with the new values.  Checkpoints: update 0, every `train.checkpoint_every`, the
+    last, and on Ctrl-C or SIGTERM (then `Interrupted` is raised).  A non-finite metric or state
+    stops training with a `UserError`; the bad state is not saved.  The run directory is locked
+    while training (`secli.run_lock`): a second `train` on a live run is refused.
 
     metrics.jsonl gets a line every `train.log_every` updates and at the last: `update` (updates
     done), `wall_s`, every metric of that update as a float, and `updates_per_s` (since the
@@ -283,7 +283,7 @@ def _loop(
     wall0: float,
     run_dir: Path,
     console: Console,
-) -> float:
+) -> tuple[int, float]:
     """The update loop from `start` to `train.updates` (or `train.minutes`); returns (updates
     done, the run's wall seconds)."""
     total, log_every, every = cfg.train.updates, cfg.train.log_every, cfg.train.checkpoint_every
