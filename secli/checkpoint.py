@@ -91,23 +91,22 @@ class Checkpoints:
         """Move every checkpoint newer than the newest one that restores into `set_aside`: kept
         for inspection, and out of orbax's way (a later save of its update would be skipped).
         Returns one line per checkpoint moved; `UserError` if none restores."""
+        good, failed = self._newest_good(abstract_state)
         notes = []
-        for update in reversed(self.steps()):
-            try:
-                self.restore(abstract_state, update)
-                return notes
-            except UserError as e:
-                set_aside.mkdir(parents=True, exist_ok=True)
-                target = set_aside / str(update)
-                if target.exists():
-                    target = set_aside / f"{update}.{len(list(set_aside.iterdir()))}"
-                shutil.move(self.directory / str(update), target)
-                self.reload()
-                notes.append(f"{e}; moved to {target}")
-        raise UserError(
-            f"{self.directory}: no checkpoint can be restored ({'; '.join(notes) or 'none saved'});"
-            " start over with --force"
-        )
+        for update, error in failed:
+            set_aside.mkdir(parents=True, exist_ok=True)
+            target = set_aside / str(update)
+            if target.exists():
+                target = set_aside / f"{update}.{len(list(set_aside.iterdir()))}"
+            shutil.move(self.directory / str(update), target)
+            notes.append(f"{error}; moved to {target}")
+        self.reload()
+        if good is None:
+            raise UserError(
+                f"{self.directory}: no checkpoint can be restored"
+                f" ({'; '.join(notes) or 'none saved'}); start over with --force"
+            )
+        return notes
 
     def reload(self) -> None:
         """Re-read the saved updates from disk (another process may have changed them)."""
@@ -115,13 +114,19 @@ class Checkpoints:
 
     def newest_good(self, abstract_state: Any) -> int | None:
         """The newest update whose checkpoint restores (reads only), or None."""
+        return self._newest_good(abstract_state)[0]
+
+    def _newest_good(self, abstract_state: Any) -> tuple[int | None, list[tuple[int, UserError]]]:
+        """(the newest update that restores or None, the newer ones that do not, with why)."""
+        failed = []
         for update in reversed(self.steps()):
             try:
                 self.restore(abstract_state, update)
-            except UserError:
+            except UserError as e:
+                failed.append((update, e))
                 continue
-            return update
-        return None
+            return update, failed
+        return None, failed
 
     def wait(self) -> None:
         """Block until every started save is on disk."""
