@@ -20,8 +20,9 @@ from types import SimpleNamespace
 from train_eval import append_line, curve_line
 
 from secli.config import load_pipeline
-from secli.jsonl import read_records
-from secli.stages import CHECKPOINTS, CONFIG, METRICS, evaluate_run
+from secli.run.evaluate import evaluate_run
+from secli.run.jsonl import read_records
+from secli.run.run_dir import CHECKPOINTS, CONFIG, METRICS
 
 
 def main() -> None:

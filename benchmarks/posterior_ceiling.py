@@ -18,8 +18,9 @@ from collections import defaultdict
 import jax
 import numpy as np
 
-from secli.evaluate import held_out_mi, sample_skillset
-from secli.stages import eval_settings, load_skillset
+from secli.core.evaluate import held_out_mi, sample_skillset
+from secli.run.evaluate import eval_settings
+from secli.run.run_dir import load_skillset
 
 
 def table_posterior_mi(u: np.ndarray, states: np.ndarray) -> tuple[float, int, float]:
@@ -48,11 +49,11 @@ def main() -> None:
     ap.add_argument("--samples", type=int, default=65536)
     args = ap.parse_args()
     sk = load_skillset(args.run_dir)
-    hp, env = sk.cfg.method, sk.core.env
+    hp, env = sk.cfg.method, sk.compiled.env
     smp = sample_skillset(
         jax.random.PRNGKey(5),
         env,
-        sk.core.env_params,
+        sk.compiled.env_params,
         sk.policy_mean,
         sk.phi,
         args.samples,

@@ -24,11 +24,11 @@ import time
 import jax
 import jax.numpy as jnp
 
-from secli import posterior as post
 from secli.config import load_pipeline
-from secli.nets import image_stats
-from secli.skillset import sample_noise
-from secli.stages import build_core
+from secli.core import posterior as post
+from secli.core.nets import image_stats
+from secli.core.skillset import sample_noise
+from secli.run.compiled import compile_method
 
 
 def median_ms(fn, *args, repeats: int) -> float:
@@ -50,7 +50,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=11)
     args = ap.parse_args()
     cfg = load_pipeline(args.pipeline, args.overrides)
-    algo = build_core(cfg.env, cfg.method, 1).algo
+    algo = compile_method(cfg.env, cfg.method, 1).algo
     state = jax.jit(algo.init)(jax.random.PRNGKey(0))
     hp, env = algo.hp, algo.env
     phi, pi = algo.greedy(state)

@@ -19,10 +19,12 @@ import json
 import os
 from pathlib import Path
 
-from secli import report
 from secli.config import load_pipeline
-from secli.jsonl import read_records
-from secli.stages import CHECKPOINTS, EVALS, evaluate_run, train
+from secli.run import report
+from secli.run.evaluate import evaluate_run
+from secli.run.jsonl import read_records
+from secli.run.run_dir import CHECKPOINTS, EVALS
+from secli.run.train import train
 
 ROOT = Path(__file__).parents[1]
 # Budgets: the four-rooms runs train their quick pipeline's `train.updates`; the QR runs train for

@@ -27,8 +27,8 @@ import time
 import jax
 
 from secli.algos.skillset_empowerment import SkillsetEmpowerment
-from secli.bench import matmul_flops_per_s, update_flops
 from secli.config import load_pipeline
+from secli.run.bench import matmul_flops_per_s, update_flops
 
 
 def time_update(pipeline: str, overrides: list[str], repeats: int) -> dict:

@@ -21,8 +21,8 @@ import jax
 
 from secli.algos import make_algorithm
 from secli.config import load_pipeline
-from secli.evaluate import evaluate
-from secli.stages import eval_settings
+from secli.core.evaluate import evaluate
+from secli.run.evaluate import eval_settings
 
 
 def curve_line(

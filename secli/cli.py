@@ -177,18 +177,19 @@ def train(
     Example: secli train pipelines/four_rooms_nav.yaml --set train.updates=100
     """
     if coordinator is not None:
-        from secli import distributed
+        from secli.run import distributed
 
         distributed.initialize(coordinator, num_processes, process_id)
     elif num_processes != 1 or process_id != 0:
         raise UserError("--num-processes and --process-id need --coordinator HOST:PORT")
-    from secli import stages
     from secli.config import load_pipeline
+    from secli.run.run_dir import default_run_dir
+    from secli.run.train import train
 
     cfg = load_pipeline(pipeline, overrides or [])
-    run_dir = run_dir or stages.default_run_dir(cfg)
+    run_dir = run_dir or default_run_dir(cfg)
     with _on_interrupt("train", pipeline, overrides, run_dir):
-        result = stages.train(cfg, run_dir, resume=resume, force=force)
+        result = train(cfg, run_dir, resume=resume, force=force)
     if process_id == 0:
         _print_train(result)
 
@@ -254,9 +255,9 @@ def eval_(
     """
     import json
 
-    from secli import stages
+    from secli.run.evaluate import evaluate_run
 
-    stages.evaluate_run(
+    evaluate_run(
         checkpoint,
         step=step,
         samples=samples,
@@ -308,7 +309,7 @@ def visualize(
 
     Example: secli visualize checkpoints/four_rooms_nav_quick --untrained
     """
-    from secli.visualize import visualize_run
+    from secli.run.visualize import visualize_run
 
     _print_figures(visualize_run(run_dir, out=out, untrained=untrained, skills=skills, seed=seed))
 
@@ -351,7 +352,7 @@ def hier_policy(
 
     Example: secli hier-policy checkpoints/four_rooms_nav_quick --task reach_offset
     """
-    from secli.hier_stage import hier_policy_run
+    from secli.run.hier_policy import hier_policy_run
 
     _print_hier(hier_policy_run(run_dir, task=task, iterations=iterations, seed=seed, out=out))
 
@@ -368,12 +369,12 @@ def run(
 
     Example: secli run pipelines/four_rooms_nav_smoke.yaml --force
     """
-    from secli import stages
     from secli.config import load_pipeline
-    from secli.pipeline import run_pipeline
+    from secli.run.pipeline import run_pipeline
+    from secli.run.run_dir import default_run_dir
 
     cfg = load_pipeline(pipeline, overrides or [])
-    run_dir = run_dir or stages.default_run_dir(cfg)
+    run_dir = run_dir or default_run_dir(cfg)
 
     def report(stage: str, result: Any) -> None:
         printers = {"train": _print_train, "eval": _print_eval, "visualize": _print_figures}
@@ -418,7 +419,7 @@ def report(
 
     from rich.console import Console
 
-    from secli import report as rp
+    from secli.run import report as rp
 
     groups = rp.aggregate(rp.collect(run_dirs))
     console = Console()
@@ -436,7 +437,7 @@ def _on_interrupt(
     name: str, pipeline: Path, overrides: list[str] | None, run_dir: Path
 ) -> Iterator[None]:
     """Turn Ctrl-C into one line on stderr (with the command that resumes) and exit code 130."""
-    from secli.stages import Interrupted
+    from secli.run.train import Interrupted
 
     again = ["secli", name, str(pipeline), *(f"--set={o}" for o in overrides or [])]
     again = shlex.join([*again, "--run-dir", str(run_dir), "--resume"])
@@ -531,8 +532,8 @@ def bench(
 
     import jax
 
-    from secli.bench import bench as run_bench
-    from secli.bench import to_markdown
+    from secli.run.bench import bench as run_bench
+    from secli.run.bench import to_markdown
 
     counts = devices or list(range(1, len(jax.devices()) + 1))
     result = run_bench(

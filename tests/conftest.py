@@ -1,23 +1,47 @@
-"""Fixtures shared by the test modules."""
+"""Fixtures shared by the test modules: the smoke pipeline, a CLI runner, a smoke run."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from typer.testing import CliRunner
+from typer.testing import CliRunner, Result
 
 from secli.cli import app
 
-SMOKE = Path(__file__).parents[1] / "pipelines" / "four_rooms_nav_smoke.yaml"
+_SMOKE = Path(__file__).parents[1] / "pipelines" / "four_rooms_nav_smoke.yaml"
 
 
 @pytest.fixture(scope="session")
-def reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def smoke_pipeline() -> Path:
+    """pipelines/four_rooms_nav_smoke.yaml: 20 updates, a checkpoint every 5, a log line every 2."""
+    return _SMOKE
+
+
+@pytest.fixture(scope="session")
+def runner() -> CliRunner:
+    """Runs `secli` commands in-process (`runner.invoke(app, [...])`)."""
+    return CliRunner()
+
+
+@pytest.fixture(scope="session")
+def smoke_cli(runner: CliRunner, smoke_pipeline: Path) -> Callable[..., Result]:
+    """`smoke_cli(run_dir, *args, command="train")` runs
+    `secli COMMAND SMOKE_PIPELINE --run-dir RUN_DIR ARGS...` in-process."""
+
+    def invoke(run_dir: Path, *args: str, command: str = "train") -> Result:
+        return runner.invoke(app, [command, str(smoke_pipeline), "--run-dir", str(run_dir), *args])
+
+    return invoke
+
+
+@pytest.fixture(scope="session")
+def reference(tmp_path_factory: pytest.TempPathFactory, smoke_cli: Callable[..., Result]) -> Path:
     """An uninterrupted run of the smoke pipeline: 20 updates, checkpoints 0, 10, 15, 20.
 
     Shared: tests copy it before changing it."""
     run_dir = tmp_path_factory.mktemp("reference") / "run"
-    result = CliRunner().invoke(app, ["train", str(SMOKE), "--run-dir", str(run_dir)])
+    result = smoke_cli(run_dir)
     assert result.exit_code == 0, result.output
     return run_dir

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import NamedTuple
 
 import jax
@@ -11,14 +10,13 @@ import numpy as np
 import optax
 import pytest
 
-from secli import posterior as post
 from secli.algos.skillset_empowerment import SkillsetEmpowerment
 from secli.config import load_pipeline
-from secli.evaluate import NO_INFORMATION_PER_DIM, EvalSettings, evaluate, held_out_mi
-from secli.nets import MLPSpec, coordinates, init_mlp, mlp_apply, mlp_apply_perturbed
-from secli.skillset import rollout, sample_noise
+from secli.core import posterior as post
+from secli.core.evaluate import NO_INFORMATION_PER_DIM, EvalSettings, evaluate, held_out_mi
+from secli.core.nets import MLPSpec, coordinates, init_mlp, mlp_apply, mlp_apply_perturbed
+from secli.core.skillset import rollout, sample_noise
 
-SMOKE = Path(__file__).parents[1] / "pipelines" / "four_rooms_nav_smoke.yaml"
 FAST_EVAL = EvalSettings(samples=4096, repeats=1, max_steps=6000, eval_every=200, patience=5)
 
 
@@ -63,8 +61,8 @@ def test_mi_estimator_independent_noise_is_not_overstated():
     assert float(post.mi_estimate(spec, psi, s_n[:256], u[:256])) > 0.5
 
 
-def _algo(*overrides: str):
-    cfg = load_pipeline(SMOKE, list(overrides))
+def _algo(smoke_pipeline, *overrides: str):
+    cfg = load_pipeline(smoke_pipeline, list(overrides))
     env = cfg.env.make()
     return cfg, env, SkillsetEmpowerment(env, env.default_params, cfg.method)
 
@@ -94,7 +92,7 @@ def _score(algo, env, state):
         ("candidate", "linear", "full"),
     ],
 )
-def test_critic_slopes_agree_with_finite_difference_gradient(mode, critic, fit):
+def test_critic_slopes_agree_with_finite_difference_gradient(smoke_pipeline, mode, critic, fit):
     """Sign agreement of the critics' slopes (actor frozen) with a finite-difference MI gradient.
 
     The reference gradient is a central difference of Ĩ under one posterior fitted to the greedy
@@ -103,6 +101,7 @@ def test_critic_slopes_agree_with_finite_difference_gradient(mode, critic, fit):
     in the largest half; the measured agreement is printed.
     """
     cfg, env, algo = _algo(
+        smoke_pipeline,
         "method.actor_lr=0",
         "method.phi_actor_lr=0",
         "method.policy_hidden=[4]",
@@ -157,8 +156,9 @@ def test_critic_slopes_agree_with_finite_difference_gradient(mode, critic, fit):
 
 
 @pytest.mark.slow
-def test_smoke_training_raises_mi():
+def test_smoke_training_raises_mi(smoke_pipeline):
     cfg, env, algo = _algo(
+        smoke_pipeline,
         "method.policy_hidden=[16]",
         "method.posterior_hidden=[32,32]",
         "method.batch=32",
@@ -175,9 +175,9 @@ def test_smoke_training_raises_mi():
 
 
 @pytest.mark.slow
-def test_candidate_chunking_does_not_change_the_update():
+def test_candidate_chunking_does_not_change_the_update(smoke_pipeline):
     def one_update(chunk):
-        _, _, algo = _algo(f"method.candidate_chunk={chunk}")
+        _, _, algo = _algo(smoke_pipeline, f"method.candidate_chunk={chunk}")
         state = algo.init(jax.random.PRNGKey(0))
         return jax.jit(algo.update)(state, jax.random.PRNGKey(1))
 
@@ -187,8 +187,13 @@ def test_candidate_chunking_does_not_change_the_update():
     assert m1.keys() == m2.keys()
 
 
-def test_policy_skill_gain_scales_only_the_skill_rows():
-    (_, _, plain), (_, _, gained) = _algo(), _algo("method.policy_skill_gain=4")
+def test_policy_skill_gain_scales_only_the_skill_rows(smoke_pipeline):
+    (_, _, plain), (_, _, gained) = (
+        _algo(
+            smoke_pipeline,
+        ),
+        _algo(smoke_pipeline, "method.policy_skill_gain=4"),
+    )
     pi_a = plain.greedy(plain.init(jax.random.PRNGKey(0)))[1]
     pi_b = gained.greedy(gained.init(jax.random.PRNGKey(0)))[1]
     spec = plain.policy_spec
@@ -198,11 +203,12 @@ def test_policy_skill_gain_scales_only_the_skill_rows():
     np.testing.assert_allclose(pi_b, pi_a * ratio, rtol=1e-6)
 
 
-def test_actor_lr_decay_follows_the_cosine_schedule():
+def test_actor_lr_decay_follows_the_cosine_schedule(smoke_pipeline):
     """Under a constant gradient Adam steps by exactly its rate: decay 0 keeps `actor_lr`; decay K
     starts at `actor_lr` and holds `actor_lr_floor`·`actor_lr` from update K on, for both actors."""
-    _, _, const = _algo("method.actor_lr=1e-3", "method.phi_actor_lr=2e-3")
+    _, _, const = _algo(smoke_pipeline, "method.actor_lr=1e-3", "method.phi_actor_lr=2e-3")
     _, _, decayed = _algo(
+        smoke_pipeline,
         "method.actor_lr=1e-3",
         "method.phi_actor_lr=2e-3",
         "method.actor_lr_decay=10",
@@ -227,13 +233,15 @@ def test_actor_lr_decay_follows_the_cosine_schedule():
 
 
 @pytest.mark.parametrize("rates", [("1e-3", "0"), ("0", "2e-3")], ids=["pi-only", "phi-only"])
-def test_each_actor_ascends_its_critic(rates):
+def test_each_actor_ascends_its_critic(smoke_pipeline, rates):
     """One update from init: Adam's first step is rate·sign(gradient), so Δλ must equal
     actor_lr·sign(J_λᵀ·slope) and Δμ phi_actor_lr·sign(∂φ/∂μ·slope_φ), with the critics this
     update fitted; a frozen actor (rate 0) does not move.  A flipped sign, a stale critic or a
     wrong Jacobian fails."""
     lam_lr, mu_lr = (float(r) for r in rates)
-    _, _, algo = _algo(f"method.actor_lr={rates[0]}", f"method.phi_actor_lr={rates[1]}")
+    _, _, algo = _algo(
+        smoke_pipeline, f"method.actor_lr={rates[0]}", f"method.phi_actor_lr={rates[1]}"
+    )
     state = algo.init(jax.random.PRNGKey(0))
     new, _ = jax.jit(algo.update)(state, jax.random.PRNGKey(1))
     norm, hp = state.norm, algo.hp

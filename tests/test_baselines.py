@@ -9,16 +9,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
 from secli.algos import make_algorithm
-from secli.algos.gcrl import log_goal_density, reachable_goal
 from secli.algos.rig import latent_goal
 from secli.cli import app
 from secli.config import load_pipeline
-from secli.vae import train_vae
+from secli.core.vae import train_vae
 
-runner = CliRunner()
 PIPELINES = Path(__file__).parents[1] / "pipelines"
 VIC = PIPELINES / "vic_four_rooms_nav_quick.yaml"
 GCRL = PIPELINES / "gcrl_four_rooms_nav_quick.yaml"
@@ -54,7 +51,7 @@ def jnp_max_abs(x) -> float:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("pipeline", [VIC, GCRL, RIG], ids=["vic", "gcrl", "rig"])
-def test_run_trains_and_evaluates(tmp_path: Path, pipeline: Path) -> None:
+def test_run_trains_and_evaluates(runner, tmp_path: Path, pipeline: Path) -> None:
     run_dir = tmp_path / "run"
     overrides = [*SMALL, "train.updates=30", "train.checkpoint_every=10", "eval.samples=512"]
     overrides += ["eval.repeats=2"]
@@ -76,7 +73,7 @@ def test_gcrl_goals_are_uniform_over_the_reachable_states() -> None:
     env = load_pipeline(PIPELINES / "gcrl_four_rooms_pnp_quick.yaml").env.make()
     p = env.default_params  # rooms centred at (±6, ±6), offsets within ±5
     u = jax.random.uniform(jax.random.PRNGKey(0), (100_000, 4), minval=-1.0, maxval=1.0)
-    g = np.asarray(reachable_goal("four_rooms_pnp", u, p))
+    g = np.asarray(env.reachable_goal(u, p))
     centre = np.sign(g[:, :2]) * 6.0
     assert np.all(np.abs(g[:, :2] - centre) <= 5.0 + 1e-5)
     assert np.all(np.abs(g[:, 2:] - centre) <= 5.0 + 1e-5)  # the object shares the agent's room
@@ -86,8 +83,9 @@ def test_gcrl_goals_are_uniform_over_the_reachable_states() -> None:
     np.testing.assert_allclose(
         np.histogram(offsets, bins=10, range=(-5, 5))[0] / offsets.size, 0.1, atol=0.01
     )
-    assert log_goal_density("four_rooms_nav", p) == pytest.approx(-np.log(4 * 10**2))
-    assert log_goal_density("four_rooms_pnp", p) == pytest.approx(-np.log(4 * 10**4))
+    nav = load_pipeline(PIPELINES / "gcrl_four_rooms_nav_quick.yaml").env.make()
+    assert nav.log_goal_density(nav.default_params) == pytest.approx(-np.log(4 * 10**2))
+    assert env.log_goal_density(p) == pytest.approx(-np.log(4 * 10**4))
 
 
 def test_gcrl_raises_its_own_objective() -> None:

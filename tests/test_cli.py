@@ -8,14 +8,12 @@ from pathlib import Path
 
 import pytest
 import yaml
-from typer.testing import CliRunner
 
 from secli.cli import app
 from secli.config import config_from_dict, load_pipeline
 from secli.envs import list_envs
 
 EXAMPLE = Path(__file__).parents[1] / "pipelines" / "four_rooms_nav.yaml"
-runner = CliRunner()
 
 
 def _secli() -> list[str]:
@@ -24,14 +22,14 @@ def _secli() -> list[str]:
     return [str(script)] if script.exists() else [sys.executable, "-m", "secli"]
 
 
-def test_envs_lists_every_env() -> None:
+def test_envs_lists_every_env(runner) -> None:
     result = runner.invoke(app, ["envs"])
     assert result.exit_code == 0, result.output
     assert all(env_id in result.stdout for env_id in list_envs())
     assert "continuous" in result.stdout and "discrete" in result.stdout
 
 
-def test_envs_lists_an_env_whose_extra_is_missing(monkeypatch) -> None:
+def test_envs_lists_an_env_whose_extra_is_missing(runner, monkeypatch) -> None:
     """On the core install (no brax) `secli envs` lists ant with the extra it needs."""
     import importlib.util
 
@@ -47,7 +45,7 @@ def test_envs_lists_an_env_whose_extra_is_missing(monkeypatch) -> None:
     assert "needs: pip install -e '.[brax]'" in ant
 
 
-def test_validate_ok() -> None:
+def test_validate_ok(runner) -> None:
     result = runner.invoke(app, ["validate", str(EXAMPLE)])
     assert result.exit_code == 0, result.output
     assert result.stdout.splitlines() == [
@@ -55,7 +53,7 @@ def test_validate_ok() -> None:
     ]
 
 
-def test_validate_print_is_the_resolved_config() -> None:
+def test_validate_print_is_the_resolved_config(runner) -> None:
     overrides = ["train.updates=10", "env.id=qr_pnp", "method.policy_hidden=[8]"]
     args = ["validate", str(EXAMPLE), "--print"] + [f"--set={o}" for o in overrides]
     result = runner.invoke(app, args)
@@ -80,7 +78,7 @@ def test_validate_print_is_the_resolved_config() -> None:
     ],
 )
 def test_validate_errors_are_one_line_with_exit_code_2(
-    tmp_path: Path, text: str | None, args: list[str]
+    runner, tmp_path: Path, text: str | None, args: list[str]
 ) -> None:
     path = tmp_path / "pipe.yaml"
     if text is not None:
@@ -96,7 +94,7 @@ def test_validate_errors_are_one_line_with_exit_code_2(
 @pytest.mark.parametrize(
     "command", ["envs", "validate", "visualize", "hier-policy", "bench", "report"]
 )
-def test_every_command_help_has_an_example(command: str) -> None:
+def test_every_command_help_has_an_example(runner, command: str) -> None:
     result = runner.invoke(app, [command, "--help"])
     assert result.exit_code == 0
     assert "Example: secli " + command in result.stdout

@@ -17,18 +17,11 @@ import time
 from pathlib import Path
 
 import pytest
-from typer.testing import CliRunner
 
-from secli.checkpoint import Checkpoints
 from secli.cli import app
+from secli.run.checkpoint import Checkpoints
 
-SMOKE = Path(__file__).parents[1] / "pipelines" / "four_rooms_nav_smoke.yaml"
 TIMING = ("wall_s", "updates_per_s")
-runner = CliRunner()
-
-
-def _train(run_dir: Path, *args: str):
-    return runner.invoke(app, ["train", str(SMOKE), "--run-dir", str(run_dir), *args])
 
 
 def _metrics(run_dir: Path) -> list[dict]:
@@ -46,12 +39,12 @@ def _secli(*args: str) -> list[str]:
     return [sys.executable, "-m", "secli", *args]
 
 
-def _start(run_dir: Path, *args: str) -> subprocess.Popen:
+def _start(smoke_pipeline, run_dir: Path, *args: str) -> subprocess.Popen:
     """`secli train` of the smoke pipeline in a subprocess (SIGINT raises KeyboardInterrupt there,
     as in a terminal: pytest does not ignore it)."""
     env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
     return subprocess.Popen(
-        _secli("train", str(SMOKE), "--run-dir", str(run_dir), *args),
+        _secli("train", str(smoke_pipeline), "--run-dir", str(run_dir), *args),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -72,13 +65,15 @@ def _logged(run_dir: Path) -> bool:
 
 
 # ------------------------------------------------------------------------------------- the lock
-def test_a_live_run_directory_is_refused_and_left_alone(tmp_path: Path, reference: Path) -> None:
+def test_a_live_run_directory_is_refused_and_left_alone(
+    smoke_cli, tmp_path: Path, reference: Path
+) -> None:
     run_dir = tmp_path / "run"
     shutil.copytree(reference, run_dir)
     (run_dir / ".secli.lock").write_text(f"{socket.gethostname()} {os.getpid()}\n")  # alive
     before = sorted(p.name for p in (run_dir / "checkpoints").iterdir())
     for args in ([], ["--force"], ["--resume"]):
-        result = _train(run_dir, *args)
+        result = smoke_cli(run_dir, *args)
         assert result.exit_code == 2, args
         [line] = result.stderr.splitlines()
         assert f"another secli process (PID {os.getpid()})" in line and "SIGTERM" in line
@@ -86,19 +81,19 @@ def test_a_live_run_directory_is_refused_and_left_alone(tmp_path: Path, referenc
     assert (run_dir / "config.yaml").exists()
 
 
-def test_a_stale_lock_is_taken_over_and_released(tmp_path: Path) -> None:
+def test_a_stale_lock_is_taken_over_and_released(smoke_cli, tmp_path: Path) -> None:
     gone = subprocess.Popen([sys.executable, "-c", "pass"])
     gone.wait()  # its PID names no process now
     run_dir = tmp_path / "run"
     run_dir.mkdir()
     (run_dir / ".secli.lock").write_text(f"{socket.gethostname()} {gone.pid}\n")
-    result = _train(run_dir, "--set", "train.updates=2")
+    result = smoke_cli(run_dir, "--set", "train.updates=2")
     assert result.exit_code == 0, result.output
     assert not (run_dir / ".secli.lock").exists()
 
 
-def test_a_refused_start_leaves_no_folder(tmp_path: Path) -> None:
-    result = _train(tmp_path / "missing", "--resume")
+def test_a_refused_start_leaves_no_folder(smoke_cli, tmp_path: Path) -> None:
+    result = smoke_cli(tmp_path / "missing", "--resume")
     assert result.exit_code == 2
     assert not (tmp_path / "missing").exists()
 
@@ -107,11 +102,18 @@ def test_a_refused_start_leaves_no_folder(tmp_path: Path) -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_a_signal_saves_a_checkpoint_and_prints_the_resume_command(
-    tmp_path: Path, sig: signal.Signals
+    smoke_pipeline, tmp_path: Path, sig: signal.Signals
 ) -> None:
     """SIGTERM (schedulers, `kill`) behaves like Ctrl-C: a checkpoint, one line, exit 130."""
     run_dir = tmp_path / "run"
-    proc = _start(run_dir, "--set", "train.updates=1000000", "--set", "train.checkpoint_every=1000")
+    proc = _start(
+        smoke_pipeline,
+        run_dir,
+        "--set",
+        "train.updates=1000000",
+        "--set",
+        "train.checkpoint_every=1000",
+    )
     _wait_for(lambda: _logged(run_dir))
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=120)
@@ -124,15 +126,17 @@ def test_a_signal_saves_a_checkpoint_and_prints_the_resume_command(
 
 
 @pytest.mark.slow
-def test_sigkill_while_a_checkpoint_is_written_then_resume(tmp_path: Path) -> None:
+def test_sigkill_while_a_checkpoint_is_written_then_resume(
+    smoke_cli, smoke_pipeline, tmp_path: Path
+) -> None:
     """A real SIGKILL while orbax writes a checkpoint; --resume finishes like an uninterrupted
     run (that one in-process)."""
     updates = ("--set", "train.updates=120")
     whole = tmp_path / "whole"
-    assert _train(whole, *updates).exit_code == 0
+    assert smoke_cli(whole, *updates).exit_code == 0
 
     run_dir = tmp_path / "run"
-    proc = _start(run_dir, *updates, "--set", "train.checkpoint_every=1")
+    proc = _start(smoke_pipeline, run_dir, *updates, "--set", "train.checkpoint_every=1")
     ckpts = run_dir / "checkpoints"
 
     def writing() -> bool:  # a step folder that orbax has not finalised yet, past update 2
@@ -145,7 +149,7 @@ def test_sigkill_while_a_checkpoint_is_written_then_resume(tmp_path: Path) -> No
     assert proc.returncode == -signal.SIGKILL
     assert Checkpoints(ckpts).latest() < 120
     resumed = subprocess.run(
-        _secli("train", str(SMOKE), "--run-dir", str(run_dir), "--resume", *updates),
+        _secli("train", str(smoke_pipeline), "--run-dir", str(run_dir), "--resume", *updates),
         capture_output=True,
         text=True,
         timeout=300,
@@ -167,7 +171,9 @@ def _truncated(step_dir: Path) -> None:
 
 
 @pytest.mark.parametrize("damage", [_no_metadata, _truncated])
-def test_a_damaged_latest_checkpoint(tmp_path: Path, reference: Path, damage) -> None:
+def test_a_damaged_latest_checkpoint(
+    smoke_cli, runner, tmp_path: Path, reference: Path, damage
+) -> None:
     run_dir = tmp_path / "run"
     shutil.copytree(reference, run_dir)
     damage(run_dir / "checkpoints" / "20")
@@ -178,7 +184,7 @@ def test_a_damaged_latest_checkpoint(tmp_path: Path, reference: Path, damage) ->
     if damage is _no_metadata:
         assert "_METADATA is missing" in line and "another version" not in line
 
-    result = _train(run_dir, "--resume")  # sets the damaged one aside and redoes 15 -> 20
+    result = smoke_cli(run_dir, "--resume")  # sets the damaged one aside and redoes 15 -> 20
     assert result.exit_code == 0, result.output
     assert "warning: " in result.stdout and "damaged-checkpoints" in result.stdout
     assert (run_dir / "damaged-checkpoints" / "20").is_dir()
@@ -186,27 +192,29 @@ def test_a_damaged_latest_checkpoint(tmp_path: Path, reference: Path, damage) ->
     _same_metrics(_metrics(run_dir), _metrics(reference))
 
 
-def test_no_checkpoint_restores(tmp_path: Path, reference: Path) -> None:
+def test_no_checkpoint_restores(smoke_cli, tmp_path: Path, reference: Path) -> None:
     run_dir = tmp_path / "run"
     shutil.copytree(reference, run_dir)
     for step_dir in (run_dir / "checkpoints").iterdir():
         _no_metadata(step_dir)
-    result = _train(run_dir, "--resume")
+    result = smoke_cli(run_dir, "--resume")
     assert result.exit_code == 2
     [line] = result.stderr.splitlines()
     assert "no checkpoint can be restored" in line and "--force" in line
 
 
 # ----------------------------------------------------------------------- file-system errors
-def test_a_file_where_the_run_directory_should_be(tmp_path: Path) -> None:
+def test_a_file_where_the_run_directory_should_be(smoke_cli, tmp_path: Path) -> None:
     (tmp_path / "afile").write_text("")
-    result = _train(tmp_path / "afile" / "run")
+    result = smoke_cli(tmp_path / "afile" / "run")
     assert result.exit_code == 2
     [line] = result.stderr.splitlines()
     assert line.startswith("secli: error: ") and "afile" in line
 
 
-def test_eval_prints_its_result_before_a_failing_write(tmp_path: Path, reference: Path) -> None:
+def test_eval_prints_its_result_before_a_failing_write(
+    runner, tmp_path: Path, reference: Path
+) -> None:
     run_dir = tmp_path / "run"
     shutil.copytree(reference, run_dir)
     (run_dir / "eval.jsonl").unlink(missing_ok=True)
@@ -220,7 +228,7 @@ def test_eval_prints_its_result_before_a_failing_write(tmp_path: Path, reference
     assert line.startswith("secli: error: ") and "eval.jsonl" in line
 
 
-def test_a_full_disk_is_one_line(tmp_path: Path, reference: Path) -> None:
+def test_a_full_disk_is_one_line(runner, tmp_path: Path, reference: Path) -> None:
     if not Path("/dev/full").exists():
         pytest.skip("no /dev/full on this system")
     run_dir = tmp_path / "run"
@@ -235,15 +243,17 @@ def test_a_full_disk_is_one_line(tmp_path: Path, reference: Path) -> None:
     assert line.startswith("secli: error: ") and "No space left on device" in line
 
 
-def test_out_of_memory_names_the_sizes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_out_of_memory_names_the_sizes(
+    smoke_cli, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """XLA's allocation failure (here raised by hand: a real one needs ~100 GB) is one line."""
-    from secli import stages
+    from secli.run import train as stages
 
     def exhausted(*args, **kwargs):
         raise RuntimeError("RESOURCE_EXHAUSTED: Out of memory allocating 98412686280 bytes.\nmore")
 
-    monkeypatch.setattr(stages, "build_core", exhausted)
-    result = _train(tmp_path / "run", "--set", "method.policy_hidden=[3000000]")
+    monkeypatch.setattr(stages, "compile_method", exhausted)
+    result = smoke_cli(tmp_path / "run", "--set", "method.policy_hidden=[3000000]")
     assert result.exit_code == 2
     [line] = result.stderr.splitlines()
     assert "out of memory (RESOURCE_EXHAUSTED" in line

@@ -8,12 +8,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
 from secli.cli import app
 
-SMOKE = Path(__file__).parents[1] / "pipelines" / "four_rooms_nav_smoke.yaml"
-runner = CliRunner()
 KEYS = {
     "mi_nats",
     "mi_stderr",
@@ -35,7 +32,7 @@ KEYS = {
 }
 
 
-def _eval(*args: str):
+def _eval(runner, *args: str):
     return runner.invoke(app, ["eval", *map(str, args)])
 
 
@@ -44,10 +41,10 @@ def _evals(run_dir: Path) -> list[dict]:
 
 
 @pytest.fixture(scope="module")
-def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def run_dir(smoke_cli, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A smoke run made by `secli run` (train, then eval)."""
     run_dir = tmp_path_factory.mktemp("eval") / "run"
-    result = runner.invoke(app, ["run", str(SMOKE), "--run-dir", str(run_dir)])
+    result = smoke_cli(run_dir, command="run")
     assert result.exit_code == 0, result.output
     assert "trained to update 20/20" in result.stdout
     assert "skillset size" in result.stdout and "distinguishable skills" in result.stdout
@@ -66,10 +63,11 @@ def test_run_evaluates_the_latest_checkpoint(run_dir: Path) -> None:
     assert record["train_bound_nats"] == last["mi_train"]
 
 
-def test_eval_json_on_a_step_folder_with_export(run_dir: Path, tmp_path: Path) -> None:
+def test_eval_json_on_a_step_folder_with_export(runner, run_dir: Path, tmp_path: Path) -> None:
     before = sorted(p.relative_to(run_dir) for p in run_dir.rglob("*"))
     npz = tmp_path / "samples.npz"
     result = _eval(
+        runner,
         run_dir / "checkpoints" / "10",
         "--json",
         *("--samples", 64, "--repeats", 2, "--seed", 1),
@@ -99,8 +97,8 @@ def test_eval_json_on_a_step_folder_with_export(run_dir: Path, tmp_path: Path) -
     assert _evals(run_dir)[-1]["update"] == 10
 
 
-def test_eval_update_zero_has_no_training_bound(run_dir: Path) -> None:
-    result = _eval(run_dir, "--step", 0, "--samples", 64, "--repeats", 1)
+def test_eval_update_zero_has_no_training_bound(runner, run_dir: Path) -> None:
+    result = _eval(runner, run_dir, "--step", 0, "--samples", 64, "--repeats", 1)
     assert result.exit_code == 0, result.output
     assert "at update 0" in result.stdout and "none logged at or before" in result.stdout
     assert _evals(run_dir)[-1]["train_bound_nats"] is None
@@ -136,14 +134,14 @@ def _broken(run_dir: Path, tmp_path: Path, how: str) -> Path:
     ],
 )
 def test_eval_errors_are_one_line(
-    run_dir: Path, tmp_path: Path, how: str, args: list, message: str
+    runner, run_dir: Path, tmp_path: Path, how: str, args: list, message: str
 ) -> None:
     target = {
         "missing": tmp_path / "nope",
         "not a run": tmp_path,
         "ok": run_dir,
     }.get(how) or _broken(run_dir, tmp_path, how)
-    result = _eval(target, *args)
+    result = _eval(runner, target, *args)
     assert result.exit_code == 2, result.output
     [line] = result.stderr.splitlines()
     assert line.startswith("secli: error: ") and message in line

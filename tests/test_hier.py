@@ -3,22 +3,19 @@
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
 from secli.cli import app
+from secli.core.hier import flat_agent_env, skill_agent_env, skill_from_action
+from secli.core.ppo import PPO, DecisionEnv, Learner, PPOSettings, Transition
+from secli.core.tasks import TASKS, resolve_task, tasks_of
 from secli.envs import make
-from secli.hier import flat_agent_env, skill_agent_env, skill_from_action
-from secli.rl.ppo import PPO, DecisionEnv, Learner, PPOSettings, Transition
-from secli.tasks import TASKS, resolve_task, tasks_of
-
-runner = CliRunner()
-SMOKE = Path(__file__).parents[1] / "pipelines" / "four_rooms_nav_smoke.yaml"
 
 
 def test_skills_are_tanh_scaled_by_e_phi() -> None:
@@ -128,15 +125,15 @@ def test_agents_share_episode_length_and_observation() -> None:
 
 
 @pytest.fixture(scope="module")
-def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def run_dir(reference: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A copy of the shared smoke run (hier-policy writes into it)."""
     run_dir = tmp_path_factory.mktemp("hier") / "run"
-    result = runner.invoke(app, ["train", str(SMOKE), "--run-dir", str(run_dir)])
-    assert result.exit_code == 0, result.output
+    shutil.copytree(reference, run_dir)
     return run_dir
 
 
 @pytest.mark.slow
-def test_hier_policy_smoke(run_dir: Path) -> None:
+def test_hier_policy_smoke(runner, run_dir: Path) -> None:
     result = runner.invoke(app, ["hier-policy", str(run_dir), "--iterations", "12"])
     assert result.exit_code == 0, result.output
     out = run_dir / "hier" / "reach_offset"
@@ -153,7 +150,7 @@ def test_hier_policy_smoke(run_dir: Path) -> None:
     assert "trained" in result.stdout and "success" in result.stdout
 
 
-def test_hier_policy_out_must_not_be_a_file(run_dir: Path, tmp_path: Path) -> None:
+def test_hier_policy_out_must_not_be_a_file(runner, run_dir: Path, tmp_path: Path) -> None:
     (tmp_path / "afile").write_text("")
     args = ["hier-policy", str(run_dir), "--out", str(tmp_path / "afile"), "--iterations", "1"]
     result = runner.invoke(app, args)
@@ -162,7 +159,7 @@ def test_hier_policy_out_must_not_be_a_file(run_dir: Path, tmp_path: Path) -> No
     assert "--out" in line and "is a file; give a directory" in line
 
 
-def test_hier_policy_rejects_a_task_of_another_domain(run_dir: Path) -> None:
+def test_hier_policy_rejects_a_task_of_another_domain(runner, run_dir: Path) -> None:
     result = runner.invoke(app, ["hier-policy", str(run_dir), "--task", "reach_cell"])
     assert result.exit_code == 2
     assert "not a task of four_rooms_nav; its tasks: reach_offset" in result.stderr

@@ -7,21 +7,19 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from secli import posterior as post
 from secli.algos.skillset_empowerment import SkillsetEmpowerment
 from secli.config import load_pipeline
-from secli.envs import make
-from secli.envs.base import paint
-from secli.evaluate import EvalSettings, evaluate, held_out_mi, posterior_image
-from secli.nets import (
+from secli.core import posterior as post
+from secli.core.evaluate import EvalSettings, evaluate, held_out_mi, posterior_image
+from secli.core.nets import (
     image_stats,
     keypoint_spec,
     painted_keypoints,
     sprite_pixels,
 )
-from secli.skillset import sample_noise
-
-SMOKE = "pipelines/four_rooms_nav_smoke.yaml"
+from secli.core.skillset import sample_noise
+from secli.envs import make
+from secli.envs.base import paint
 
 
 def test_soft_argmax_finds_a_dark_square_at_its_cell() -> None:
@@ -83,10 +81,11 @@ def test_env_step_is_the_painted_layers() -> None:
     )
 
 
-def _keypoint_algo(env_id: str, *overrides: str) -> SkillsetEmpowerment:
+def _keypoint_algo(smoke_pipeline, env_id: str, *overrides: str) -> SkillsetEmpowerment:
     keypoint = ["method.net=keypoint", "method.policy_hidden=[6]", "method.posterior_hidden=[5]"]
     cfg = load_pipeline(
-        SMOKE, [f"env.id={env_id}", "method.skill_dim=2", "method.batch=8", *keypoint, *overrides]
+        smoke_pipeline,
+        [f"env.id={env_id}", "method.skill_dim=2", "method.batch=8", *keypoint, *overrides],
     )
     env = cfg.env.make()
     return SkillsetEmpowerment(env, env.default_params, cfg.method)
@@ -100,10 +99,10 @@ def _noise(algo: SkillsetEmpowerment):
 
 
 @pytest.mark.parametrize("env_id", ["qr_nav", "qr_pnp"])
-def test_layered_candidates_equal_rendered_candidates(env_id: str) -> None:
+def test_layered_candidates_equal_rendered_candidates(smoke_pipeline, env_id: str) -> None:
     """Every candidate's posterior features, convolution weights included, from the painted
     layers equal those of its rendered rollouts."""
-    algo = _keypoint_algo(env_id)
+    algo = _keypoint_algo(smoke_pipeline, env_id)
     assert algo.layered
     state = jax.jit(algo.init)(jax.random.PRNGKey(0))
     phi, pi = algo.greedy(state)

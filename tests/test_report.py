@@ -7,12 +7,9 @@ from pathlib import Path
 
 import pytest
 import yaml
-from typer.testing import CliRunner
 
 from secli.cli import app
-from secli.report import CURRENT, OURS, aggregate, collect, to_markdown, to_records
-
-runner = CliRunner()
+from secli.run.report import CURRENT, OURS, aggregate, collect, to_markdown, to_records
 
 
 def _run(
@@ -75,7 +72,7 @@ def test_current_posterior_and_baselines_are_separate_groups(tmp_path: Path) -> 
     assert "| qr_pnp | 7.00 (1) [6.0 ± 0.2] | – | – |" in markdown
 
 
-def test_shared_seed_is_warned(tmp_path: Path) -> None:
+def test_shared_seed_is_warned(runner, tmp_path: Path) -> None:
     _run(tmp_path, "a", 3, [(1, 5.0)])
     _run(tmp_path, "b", 3, [(1, 6.0)])
     [g] = aggregate(collect([tmp_path]))
@@ -85,7 +82,7 @@ def test_shared_seed_is_warned(tmp_path: Path) -> None:
     assert "warning: four_rooms_nav / skillset_empowerment: runs share seed 3" in result.stdout
 
 
-def test_markdown_and_json_files(tmp_path: Path) -> None:
+def test_markdown_and_json_files(runner, tmp_path: Path) -> None:
     runs = [_run(tmp_path / "ckpt", name, seed, [(50, mi)]) for name, seed, mi in [("a", 0, 5.0)]]
     runs.append(_run(tmp_path / "ckpt", "b", 1, [(50, 6.0)]))
     md, js = tmp_path / "t.md", tmp_path / "t.json"
@@ -114,7 +111,7 @@ def test_markdown_and_json_files(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize("broken", ["no_config", "no_eval", "empty_eval", "bad_config"])
-def test_errors_are_one_line_with_exit_code_2(tmp_path: Path, broken: str) -> None:
+def test_errors_are_one_line_with_exit_code_2(runner, tmp_path: Path, broken: str) -> None:
     run = _run(tmp_path, "a", 0, [(1, 5.0)])
     if broken == "no_config":
         (run / "config.yaml").unlink()

@@ -74,7 +74,7 @@ def test_checkpoints_cross_restore_between_device_counts(tmp_path: Path) -> None
         import numpy as np
         from rich.console import Console
         from secli.config import load_pipeline
-        from secli.stages import train
+        from secli.run.train import train
 
         def run(name, *legs):
             for leg, (updates, devices) in enumerate(legs):
@@ -101,7 +101,7 @@ def test_device_errors() -> None:
     out = _run_on_two_devices(
         """
         from secli.errors import UserError
-        from secli.stages import resolve_devices
+        from secli.run.compiled import resolve_devices
 
         assert len(resolve_devices("auto", "skillset_empowerment")) == 2
         for setting, method in [(3, "skillset_empowerment"), (2, "vic")]:

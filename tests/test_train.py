@@ -1,7 +1,7 @@
 """`secli train` / `secli run` and the checkpoints: run directory, resume, refusals, NaN, Ctrl-C.
 
 All runs use the smoke pipeline (20 updates, a checkpoint every 5, a log line every 2); the
-compiled update is shared by every run in the process (`secli.stages.build_core`).
+compiled update is shared by every run in the process (`secli.run.compiled.compile_method`).
 """
 
 from __future__ import annotations
@@ -14,20 +14,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
-from secli import stages
-from secli.checkpoint import Checkpoints
 from secli.cli import app
 from secli.config import load_pipeline
+from secli.run import train as stages
+from secli.run.checkpoint import Checkpoints
 
-SMOKE = Path(__file__).parents[1] / "pipelines" / "four_rooms_nav_smoke.yaml"
 TIMING = ("wall_s", "updates_per_s")
-runner = CliRunner()
-
-
-def _train(run_dir: Path, *args: str, command: str = "train"):
-    return runner.invoke(app, [command, str(SMOKE), "--run-dir", str(run_dir), *args])
 
 
 def _metrics(run_dir: Path) -> list[dict]:
@@ -48,17 +41,17 @@ def _steps(run_dir: Path) -> list[int]:
 
 def _patch_step(monkeypatch: pytest.MonkeyPatch, wrap) -> None:
     """Make every run's update go through `wrap(step, state, key, update)`."""
-    real = stages.build_core
+    real = stages.compile_method
 
-    def core(env_cfg, method_cfg, devices=1):
+    def compiled(env_cfg, method_cfg, devices=1):
         c = real(env_cfg, method_cfg, devices)
-        return c._replace(step=lambda s, k, u: wrap(c.step, s, k, u))
+        return c._replace(update_at=lambda s, k, u: wrap(c.update_at, s, k, u))
 
-    monkeypatch.setattr(stages, "build_core", core)
+    monkeypatch.setattr(stages, "compile_method", compiled)
 
 
-def test_train_writes_the_run_directory(reference: Path) -> None:
-    assert load_pipeline(reference / "config.yaml") == load_pipeline(SMOKE)
+def test_train_writes_the_run_directory(smoke_pipeline, reference: Path) -> None:
+    assert load_pipeline(reference / "config.yaml") == load_pipeline(smoke_pipeline)
     lines = _metrics(reference)
     assert [r["update"] for r in lines] == list(range(2, 21, 2))
     assert {"update", "wall_s", "mi_train", "phi", "critic_loss", "updates_per_s"} <= set(lines[0])
@@ -67,16 +60,16 @@ def test_train_writes_the_run_directory(reference: Path) -> None:
     assert _steps(reference) == [0, 10, 15, 20]  # keep 3, and update 0 always
 
 
-def test_train_prints_devices_and_policy_size(tmp_path: Path) -> None:
-    result = _train(tmp_path / "run", "--set", "train.updates=2")
+def test_train_prints_devices_and_policy_size(smoke_cli, tmp_path: Path) -> None:
+    result = smoke_cli(tmp_path / "run", "--set", "train.updates=2")
     assert result.exit_code == 0, result.output
     assert "devices: " in result.stdout and "|π| = 58" in result.stdout
     assert "update 2/2  mi " in result.stdout and " upd/s" in result.stdout
 
 
-def test_checkpoint_round_trip(tmp_path: Path) -> None:
-    cfg = load_pipeline(SMOKE)
-    core = stages.build_core(cfg.env, cfg.method)
+def test_checkpoint_round_trip(smoke_pipeline, tmp_path: Path) -> None:
+    cfg = load_pipeline(smoke_pipeline)
+    core = stages.compile_method(cfg.env, cfg.method)
     state = core.init(jax.random.PRNGKey(3))
     later = jax.tree.map(lambda x: x + 1, state)
     with Checkpoints(tmp_path / "ck", keep=2) as ckpt:
@@ -95,31 +88,35 @@ def test_checkpoint_round_trip(tmp_path: Path) -> None:
         assert meta["update"] == (update if update is not None else 15)
 
 
-def test_resume_equals_uninterrupted(tmp_path: Path, reference: Path) -> None:
+def test_resume_equals_uninterrupted(smoke_cli, tmp_path: Path, reference: Path) -> None:
     run_dir = tmp_path / "run"
-    assert _train(run_dir, "--set", "train.updates=10").exit_code == 0
-    result = _train(run_dir, "--resume")
+    assert smoke_cli(run_dir, "--set", "train.updates=10").exit_code == 0
+    result = smoke_cli(run_dir, "--resume")
     assert result.exit_code == 0, result.output
     _assert_same_metrics(_metrics(run_dir), _metrics(reference))
     assert load_pipeline(run_dir / "config.yaml").train.updates == 20
 
 
-def test_resume_after_a_hard_kill_between_checkpoints(tmp_path: Path, reference: Path) -> None:
+def test_resume_after_a_hard_kill_between_checkpoints(
+    smoke_cli, tmp_path: Path, reference: Path
+) -> None:
     run_dir = tmp_path / "run"
-    assert _train(run_dir, "--set", "train.updates=13").exit_code == 0
+    assert smoke_cli(run_dir, "--set", "train.updates=13").exit_code == 0
     # A kill after update 13's line but before its checkpoint landed, mid-way through a line:
     shutil.rmtree(run_dir / "checkpoints" / "13")
     with (run_dir / "metrics.jsonl").open("a") as out:
         out.write(json.dumps({"update": 14, "mi_train": 9.0}) + '\n{"update": 15, "mi_')
-    result = _train(run_dir, "--resume")
+    result = smoke_cli(run_dir, "--resume")
     assert result.exit_code == 0, result.output
     _assert_same_metrics(_metrics(run_dir), _metrics(reference))
 
 
-def test_refuses_an_existing_run_without_resume_or_force(tmp_path: Path, reference: Path) -> None:
+def test_refuses_an_existing_run_without_resume_or_force(
+    smoke_cli, tmp_path: Path, reference: Path
+) -> None:
     run_dir = tmp_path / "run"
     shutil.copytree(reference, run_dir)
-    result = _train(run_dir)
+    result = smoke_cli(run_dir)
     assert result.exit_code == 2
     [line] = result.stderr.splitlines()
     assert str(run_dir) in line and "--resume" in line and "--force" in line
@@ -127,7 +124,7 @@ def test_refuses_an_existing_run_without_resume_or_force(tmp_path: Path, referen
     (run_dir / "figures").mkdir()
     (run_dir / "figures" / "h_sn.png").write_bytes(b"stale")
     (run_dir / "mine.txt").write_text("the user's")
-    result = _train(run_dir, "--force", "--set", "train.updates=4")
+    result = smoke_cli(run_dir, "--force", "--set", "train.updates=4")
     assert result.exit_code == 0, result.output
     assert not (run_dir / "eval.jsonl").exists() and not (run_dir / "figures").exists()
     assert (run_dir / "mine.txt").read_text() == "the user's"  # not a file secli writes
@@ -135,25 +132,25 @@ def test_refuses_an_existing_run_without_resume_or_force(tmp_path: Path, referen
 
 
 @pytest.mark.parametrize("config", [None, "not: [a, pipeline"])
-def test_force_refuses_a_directory_secli_did_not_write(tmp_path: Path, config) -> None:
+def test_force_refuses_a_directory_secli_did_not_write(smoke_cli, tmp_path: Path, config) -> None:
     """--force deletes only a secli run: a user's own checkpoints/ survives, one line, exit 2."""
     precious = tmp_path / "checkpoints" / "precious_run" / "model.bin"
     precious.parent.mkdir(parents=True)
     precious.write_bytes(b"weights")
     if config is not None:
         (tmp_path / "config.yaml").write_text(config)
-    result = _train(tmp_path, "--force")
+    result = smoke_cli(tmp_path, "--force")
     assert result.exit_code == 2
     [line] = result.stderr.splitlines()
     assert "--force deletes only a secli run's files" in line and "checkpoints" in line
     assert precious.read_bytes() == b"weights"
 
 
-def test_resume_of_a_finished_run_says_so(tmp_path: Path, reference: Path) -> None:
+def test_resume_of_a_finished_run_says_so(smoke_cli, tmp_path: Path, reference: Path) -> None:
     run_dir = tmp_path / "run"
     shutil.copytree(reference, run_dir)
     before = (run_dir / "metrics.jsonl").read_text()
-    result = _train(run_dir, "--resume")
+    result = smoke_cli(run_dir, "--resume")
     assert result.exit_code == 0, result.output
     assert "already trained to update 20" in result.stdout
     assert (run_dir / "metrics.jsonl").read_text() == before
@@ -167,23 +164,23 @@ def test_resume_of_a_finished_run_says_so(tmp_path: Path, reference: Path) -> No
         (["--resume", "--force"], "--resume and --force exclude each other"),
     ],
 )
-def test_resume_errors(tmp_path: Path, args: list[str], message: str) -> None:
+def test_resume_errors(smoke_cli, tmp_path: Path, args: list[str], message: str) -> None:
     run_dir = tmp_path / "run"
-    assert _train(run_dir, "--set", "train.updates=1").exit_code == 0
-    result = _train(run_dir, *args)
+    assert smoke_cli(run_dir, "--set", "train.updates=1").exit_code == 0
+    result = smoke_cli(run_dir, *args)
     assert result.exit_code == 2
     [line] = result.stderr.splitlines()
     assert message in line
 
 
-def test_resume_of_nothing_is_an_error(tmp_path: Path) -> None:
-    result = _train(tmp_path / "missing", "--resume")
+def test_resume_of_nothing_is_an_error(smoke_cli, tmp_path: Path) -> None:
+    result = smoke_cli(tmp_path / "missing", "--resume")
     assert result.exit_code == 2
     assert "not a run directory (no config.yaml)" in result.stderr
 
 
 def test_nan_metric_stops_training_and_keeps_the_last_checkpoint(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    smoke_cli, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     def poisoned(step, state, key, update):
         state, metrics = step(state, key, update)
@@ -191,7 +188,7 @@ def test_nan_metric_stops_training_and_keeps_the_last_checkpoint(
 
     _patch_step(monkeypatch, poisoned)
     run_dir = tmp_path / "run"
-    result = _train(run_dir)
+    result = smoke_cli(run_dir)
     assert result.exit_code == 2
     [line] = result.stderr.splitlines()
     assert "diverged at update 8" in line and "mi_train=nan" in line
@@ -200,7 +197,9 @@ def test_nan_metric_stops_training_and_keeps_the_last_checkpoint(
     assert [r["update"] for r in _metrics(run_dir)] == [2, 4, 6]
 
 
-def test_non_finite_state_is_never_saved(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_non_finite_state_is_never_saved(
+    smoke_cli, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     def poisoned(step, state, key, update):
         state, metrics = step(state, key, update)
         if update >= 2:
@@ -209,14 +208,14 @@ def test_non_finite_state_is_never_saved(tmp_path: Path, monkeypatch: pytest.Mon
 
     _patch_step(monkeypatch, poisoned)
     run_dir = tmp_path / "run"
-    result = _train(run_dir, "--set", "train.log_every=100")
+    result = smoke_cli(run_dir, "--set", "train.log_every=100")
     assert result.exit_code == 2
     assert "diverged at update 5: non-finite state" in result.stderr
     assert _steps(run_dir) == [0]
 
 
 def test_ctrl_c_saves_a_checkpoint_and_resume_continues(
-    tmp_path: Path, reference: Path, monkeypatch: pytest.MonkeyPatch
+    smoke_cli, tmp_path: Path, reference: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     def interrupted(step, state, key, update):
         if update == 7:
@@ -225,38 +224,44 @@ def test_ctrl_c_saves_a_checkpoint_and_resume_continues(
 
     _patch_step(monkeypatch, interrupted)
     run_dir = tmp_path / "run"
-    result = _train(run_dir)
+    result = smoke_cli(run_dir)
     assert result.exit_code == 130
     [line] = result.stderr.splitlines()
     assert line.startswith("interrupted at update 7; checkpoint saved; resume with: secli train ")
     assert line.endswith(f"--run-dir {run_dir} --resume")
     assert 7 in _steps(run_dir)
     monkeypatch.undo()
-    result = _train(run_dir, "--resume")
+    result = smoke_cli(run_dir, "--resume")
     assert result.exit_code == 0, result.output
     _assert_same_metrics(_metrics(run_dir), _metrics(reference))
 
 
 @pytest.mark.parametrize("command", ["train", "eval", "run"])
-def test_help_has_an_example(command: str) -> None:
+def test_help_has_an_example(runner, command: str) -> None:
     result = runner.invoke(app, [command, "--help"])
     assert result.exit_code == 0
     assert "Example: secli " + command in result.stdout
 
 
-def test_train_minutes_stops_at_a_log_line_with_a_checkpoint(tmp_path: Path) -> None:
+def test_train_minutes_stops_at_a_log_line_with_a_checkpoint(smoke_cli, tmp_path: Path) -> None:
     """train.minutes: a budget of the run's wall_s, checked at log lines; --resume extends it."""
     run_dir = tmp_path / "run"
     budget = ["--set", "train.updates=1000000", "--set", "train.log_every=5"]
-    result = _train(run_dir, *budget, "--set", "train.minutes=0.0001")  # 6 ms: the first line
+    result = smoke_cli(run_dir, *budget, "--set", "train.minutes=0.0001")  # 6 ms: the first line
     assert result.exit_code == 0, result.output
     assert "or 0.0001 minutes of training" in result.stdout
     assert "trained to update 5/1000000 (train.minutes reached" in result.stdout
     assert _steps(run_dir) == [0, 5] and _metrics(run_dir)[-1]["update"] == 5
-    result = _train(run_dir, *budget, "--set", "train.minutes=0.0001", "--resume")
+    result = smoke_cli(run_dir, *budget, "--set", "train.minutes=0.0001", "--resume")
     assert "already trained to update 5 (train.minutes = 0.0001)" in result.stdout
     wall = _metrics(run_dir)[-1]["wall_s"]
-    result = _train(run_dir, *budget, "--set", f"train.minutes={(wall + 0.5) / 60}", "--resume")
+    result = smoke_cli(
+        run_dir,
+        *budget,
+        "--set",
+        f"train.minutes={(wall + 0.5) / 60}",
+        "--resume",
+    )
     assert result.exit_code == 0, result.output
     lines = _metrics(run_dir)
     assert lines[-1]["update"] > 5 and lines[-1]["wall_s"] >= wall + 0.5

@@ -1,4 +1,4 @@
-"""`secli.visualize.visualize_run`: the entropy figures of a run, trained or untrained, per domain.
+"""`secli.run.visualize`: the entropy figures of a run, trained or untrained, per domain.
 
 Runs are tiny (a 4-update four-rooms run, a QR run of update 0 only) and the figures use few
 skills; the other domains' drawings are checked on synthetic states.
@@ -17,13 +17,13 @@ from matplotlib.image import imread
 from PIL import Image
 from rich.console import Console
 
-from secli import posterior as post
-from secli import visualize as vis
 from secli.config import load_pipeline
+from secli.core import posterior as post
+from secli.core.skillset import rollout, rollout_trajectory, sample_noise
 from secli.envs import env_class, make
 from secli.errors import UserError
-from secli.skillset import rollout, rollout_trajectory, sample_noise
-from secli.stages import train
+from secli.run import visualize as vis
+from secli.run.train import train
 
 PIPELINES = Path(__file__).parents[1] / "pipelines"
 TINY = ["method.batch=4", "method.warm_start_samples=16", "method.normalizer_samples=16"]

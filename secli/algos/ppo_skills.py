@@ -6,7 +6,7 @@ fixed φ, actions N(f_π(s, c(z)), σ0²) — and differ in the policy's conditi
 reward r(s_n, z) given at step n (0 before), which is each method's variational bound on
 I(Z; S_n) per sample (nats).  One update (one jitted function): B skills of n steps from the
 single start state, scored by the method's posterior BEFORE it learns from them (`mi_train`, a
-held-out training-time bound), one PPO update (`secli.rl.ppo.Learner`) of π and of the value
+held-out training-time bound), one PPO update (`secli.core.ppo.Learner`) of π and of the value
 V(s_t, c(z), t/n), then the method's own learning step (`learn`).  The policy's std is fixed at
 σ0, so the PPO policy and the evaluated skillset are the same thing.
 
@@ -20,9 +20,9 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from secli.nets import init_policy
-from secli.rl.ppo import Learner, Params, PPOSettings, Transition
-from secli.skillset import Normalizer, entropy_z, make_normalizer, policy_spec
+from secli.core.nets import init_policy
+from secli.core.ppo import Learner, Params, PPOSettings, Transition
+from secli.core.skillset import Normalizer, entropy_z, make_normalizer, policy_spec
 
 
 class SkillsState(NamedTuple):

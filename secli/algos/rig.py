@@ -1,6 +1,6 @@
 """Reinforcement learning with Imagined Goals (Nair et al., 2018) as the paper uses it (appendix F).
 
-At init a VAE (`secli.vae`) is fitted to a dataset of reachable observations the environment
+At init a VAE (`secli.core.vae`) is fitted to a dataset of reachable observations the environment
 generates (`env.reachable_observation`: every cell equally likely, a fresh QR background each).
 GCRL then runs in its latent space: goals are drawn from the VAE prior N(0, I) — as the probit
 z_g = Φ⁻¹((u + 1)/2) of a unit skill u ~ U([-1, 1]^d), a one-to-one map, so the common evaluation
@@ -22,10 +22,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from secli.algos.ppo_skills import PPOSkills, SkillsState
-from secli.skillset import Normalizer
-from secli.vae import VAE, train_vae
+from secli.core.gaussian import HALF_LOG_2PI
+from secli.core.skillset import Normalizer
+from secli.core.vae import VAE, train_vae
 
-_HALF_LOG_2PI = 0.5 * float(np.log(2 * np.pi))
 _EDGE = 1e-6  # keeps the probit finite at u = ±1
 
 
@@ -52,8 +52,8 @@ class RIG(PPOSkills):
         goal = latent_goal(z)
         mean, _ = self.vae.encode(vae_params, obs_n)
         sigma = self.hp.goal_std
-        log_q = -0.5 * ((goal - mean) / sigma) ** 2 - np.log(sigma) - _HALF_LOG_2PI
-        log_p = -0.5 * goal**2 - _HALF_LOG_2PI
+        log_q = -0.5 * ((goal - mean) / sigma) ** 2 - np.log(sigma) - HALF_LOG_2PI
+        log_p = -0.5 * goal**2 - HALF_LOG_2PI
         return jnp.sum(log_q - log_p, axis=-1)
 
     def init_extra(self, key: jax.Array, norm: Normalizer) -> Any:

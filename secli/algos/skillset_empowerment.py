@@ -7,7 +7,7 @@ One update (`update`, one jitted function, no host sync):
    and one pair for φ: (φ̄ ± σ_φ, f_λ(s0, φ̄ ± σ_φ)).  Each candidate rolls out B skills with the
    SAME unit skills u, environment keys and action noise (common random numbers), so the MI
    difference of a pair is not swamped by sampling noise.  A perturbed coordinate is applied as a
-   rank-one correction on the shared weights of an MLP (`secli.nets.apply_perturbed`): no
+   rank-one correction on the shared weights of an MLP (`secli.core.nets.apply_perturbed`): no
    |π|×|π| matrix of parameter copies (a keypoint network, a few hundred weights, uses copies).
 3. Posteriors (eq. 16).  A base posterior q_ψ(z | s_n), persistent across updates, first scores
    the greedy skillset's fresh rollouts (the `mi_train` metric: a held-out training-time bound)
@@ -29,12 +29,12 @@ One update (`update`, one jitted function, no host sync):
    product of f_λ with the critics' slopes dQ_i/dπ_i.  f_μ ascends Q_ρ(f_μ(s0)) (eq. 20).
 
 Devices: with a mesh (`train.devices`), the per-coordinate work — the 2|π| candidate rollouts,
-their posteriors and targets — is split over the devices by `jax.shard_map` (|π| padded to a
+their posteriors and targets — is split over the devices (`secli.core.sharding`; |π| padded to a
 multiple of the device count; the padding is dropped before the critics); the state and the rest
 of the update stay replicated, so checkpoints do not depend on the device count.
 
 H(Z) = d·(φ + log 2) enters the φ reward; for the π critics it is a constant.  With unit skills
-shared across candidates the estimate is E[log N(u | s_n)] + d·log 2 (see `secli.posterior`).
+shared across candidates the estimate is E[log N(u | s_n)] + d·log 2 (see `secli.core.posterior`).
 """
 
 from __future__ import annotations
@@ -45,11 +45,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
-from jax.sharding import Mesh, NamedSharding, PartitionSpec
+from jax.sharding import Mesh
 
-from secli import posterior as post
-from secli.evaluate import sample_skillset
-from secli.nets import (
+from secli.core import posterior as post
+from secli.core.evaluate import sample_skillset
+from secli.core.nets import (
     MLPSpec,
     apply_perturbed,
     image_stats,
@@ -59,7 +59,8 @@ from secli.nets import (
     painted_keypoints,
     sprite_pixels,
 )
-from secli.skillset import (
+from secli.core.sharding import map_over_devices
+from secli.core.skillset import (
     LOG2,
     Normalizer,
     entropy_z,
@@ -127,6 +128,19 @@ class SkillsetEmpowerment:
         self.lam_opt = optax.adam(_actor_rate(hp.actor_lr, hp))
         self.mu_opt = optax.adam(_actor_rate(hp.phi_actor_lr, hp))
         self.critic_opt = optax.adam(hp.critic_lr)
+        # Variants, chosen here once, so that `update` reads as the paper's steps.
+        if hp.posterior == "current":  # eq. 7: the base posterior scores every candidate
+            self._pair_targets, self._phi_targets = self._current_pairs, self._current_phi
+        elif hp.candidate_fit == "full":  # eq. 16, every weight refitted per candidate
+            self._pair_targets, self._phi_targets = self._full_pairs, self._full_phi
+        else:  # eq. 16, the output layer refitted per candidate
+            self._pair_targets, self._phi_targets = self._head_pairs, self._head_phi
+        if hp.critic == "linear":
+            self._init_critic, self._fit_critic = self._init_linear, self._fit_linear
+            self._critic_slope = self._linear_slope
+        else:
+            self._init_critic, self._fit_critic = self._init_mlp, self._fit_mlp
+            self._critic_slope = self._mlp_slope
 
     # ----------------------------------------------------------------------------- greedy skillset
     def start_obs(self) -> jax.Array:
@@ -220,22 +234,30 @@ class SkillsetEmpowerment:
         )
         return fit.psi
 
-    def _init_critic(self, key: jax.Array, k: int) -> Critic:
-        if self.hp.critic == "linear":
-            return Critic(jnp.zeros((k, 2), jnp.float32), ())
+    def _init_linear(self, key: jax.Array, k: int) -> Critic:
+        """k local-linear critics (a_i, b_i) = 0."""
+        return Critic(jnp.zeros((k, 2), jnp.float32), ())
+
+    def _init_mlp(self, key: jax.Array, k: int) -> Critic:
+        """k fresh MLP critics and their Adam states."""
         params = jax.vmap(lambda kk: init_mlp(kk, self.critic_spec))(jax.random.split(key, k))
         return Critic(params, jax.vmap(self.critic_opt.init)(params))
 
     # ---------------------------------------------------------------------------------- critics
-    def _fit_critic(self, critic: Critic, targets: jax.Array) -> tuple[Critic, jax.Array]:
-        """Fit critics to targets [K, 2] (MI at offsets +1, -1); returns (critic, mse before)."""
+    # Critics are fitted to targets [K, 2] (the MI at offsets +1, -1) and return (critic, mse
+    # before the fit); a slope is dQ_i/dΔ at the greedy value, [K], nats per perturbation step.
+    def _fit_linear(self, critic: Critic, targets: jax.Array) -> tuple[Critic, jax.Array]:
+        """Moving average of the pair's least-squares line (mean, half-difference)."""
         offsets = jnp.array([1.0, -1.0])
-        if self.hp.critic == "linear":
-            a, b = critic.params[:, 0], critic.params[:, 1]
-            mse = jnp.mean((a[:, None] + b[:, None] * offsets - targets) ** 2)
-            fit = jnp.stack([targets.mean(1), 0.5 * (targets[:, 0] - targets[:, 1])], 1)
-            rate = self.hp.critic_rate
-            return Critic((1 - rate) * critic.params + rate * fit, ()), mse
+        a, b = critic.params[:, 0], critic.params[:, 1]
+        mse = jnp.mean((a[:, None] + b[:, None] * offsets - targets) ** 2)
+        fit = jnp.stack([targets.mean(1), 0.5 * (targets[:, 0] - targets[:, 1])], 1)
+        rate = self.hp.critic_rate
+        return Critic((1 - rate) * critic.params + rate * fit, ()), mse
+
+    def _fit_mlp(self, critic: Critic, targets: jax.Array) -> tuple[Critic, jax.Array]:
+        """`critic_steps` Adam steps of squared error per critic (eq. 17)."""
+        offsets = jnp.array([1.0, -1.0])
 
         def q(w, x):
             return mlp_apply(self.critic_spec, w, x[:, None])[:, 0]
@@ -256,13 +278,13 @@ class SkillsetEmpowerment:
         w, s, before = jax.vmap(fit_one)(critic.params, critic.opt_state, targets)
         return Critic(w, s), jnp.mean(before)
 
-    def _critic_slope(self, critic: Critic) -> jax.Array:
-        """The critics' slopes at the greedy value, [K], nats per perturbation step: b_i of the
-        linear critics; for MLP critics the central difference (Q_i(+1) − Q_i(−1))/2 over the
-        only offsets they are fitted at (their derivative at 0 is not determined by two points;
-        docs/decisions.md)."""
-        if self.hp.critic == "linear":
-            return critic.params[:, 1]
+    def _linear_slope(self, critic: Critic) -> jax.Array:
+        """b_i of the linear critics."""
+        return critic.params[:, 1]
+
+    def _mlp_slope(self, critic: Critic) -> jax.Array:
+        """The central difference (Q_i(+1) − Q_i(−1))/2 over the only offsets an MLP critic is
+        fitted at (its derivative at 0 is not determined by two points; docs/decisions.md)."""
 
         def chord(w):
             q = mlp_apply(self.critic_spec, w, jnp.array([[1.0], [-1.0]]))[:, 0]
@@ -317,14 +339,10 @@ class SkillsetEmpowerment:
             hp.posterior_steps,
         )
         # π candidates (i, ±σ_p) for every coordinate i, and their targets (eq. 17).
-        targets = self._coordinate_targets(pi, norm, psi, z, noise)  # [p, 2]
-        if hp.posterior == "candidate" and hp.candidate_fit == "full":
-            targets_phi = self._full_scores(psi, x_phi, u)
-        elif hp.posterior == "candidate":
-            trunk, trunk_params, head = post.split_head(self.post_spec, psi)
-            targets_phi = self._head_scores(head, post.features(trunk, trunk_params, x_phi), u)
-        else:
-            targets_phi = jax.vmap(lambda x: post.mi_estimate(self.post_spec, psi, x, u))(x_phi)
+        targets = map_over_devices(
+            self._pair_targets, self.num_params, self.mesh, pi, norm, psi, z, noise
+        )  # [|π|, 2]
+        targets_phi = self._phi_targets(psi, x_phi, u)  # [2]
 
         critic, critic_loss = self._fit_critic(state.critic, targets)
         critic_phi, critic_phi_loss = self._fit_critic(
@@ -363,44 +381,42 @@ class SkillsetEmpowerment:
         }
         return new_state, metrics
 
-    def _coordinate_targets(self, pi, norm, psi, z, noise) -> jax.Array:
-        """The MI targets [p, 2] of the antithetic pairs (π̄ + σ_p·e_i, π̄ - σ_p·e_i), i < p.
-
-        With a mesh of D devices the coordinates are padded to a multiple of D (the padding
-        repeats coordinate 0 and is dropped before the critics see it) and split over the
-        devices with `jax.shard_map`; everything else in the update runs replicated.
-        """
-        p = self.num_params
-        if self.mesh is None or self.mesh.size == 1:
-            return self._pair_targets(jnp.arange(p), pi, norm, psi, z, noise)
-        padded = jnp.arange(-(-p // self.mesh.size) * self.mesh.size)
-        padded = jax.reshard(
-            jnp.where(padded < p, padded, 0), NamedSharding(self.mesh, PartitionSpec("p"))
-        )
-        sharded = jax.shard_map(
-            self._pair_targets,
-            mesh=self.mesh,
-            in_specs=(PartitionSpec("p"), *[PartitionSpec()] * 5),
-            out_specs=PartitionSpec("p"),
-            check_vma=False,
-        )
-        targets = sharded(padded, pi, norm, psi, z, noise)
-        return jax.reshard(targets, NamedSharding(self.mesh, PartitionSpec()))[:p]
-
-    def _pair_targets(self, coords, pi, norm, psi, z, noise) -> jax.Array:
-        """Targets [k, 2] of the pairs of coordinates `coords` [k] (see `_coordinate_targets`)."""
-        hp, u, k = self.hp, noise.u, coords.shape[0]
-        if hp.posterior == "candidate" and hp.candidate_fit == "full":
-            x = norm(self._candidate_rollouts(pi, norm, coords, z, noise))  # [2k, B, obs]
-            pair = jnp.stack([x[:k], x[k:]], 1)  # [k, 2, B, obs]
-            return jax.vmap(self._full_scores, (None, 0, None))(psi, pair, u)
+    # Targets (eq. 17): `_pair_targets(coords [k], pi, norm, psi, z, noise)` -> [k, 2], the MI of
+    # the antithetic pairs (π̄ + σ_p·e_i, π̄ - σ_p·e_i) of coordinates `coords` (split over the
+    # devices by `map_over_devices`), and `_phi_targets(psi, x_phi [2, B, obs], u)` -> [2], the
+    # MI of the φ pair; one variant of each per posterior mode (see `__init__`).
+    def _head_pairs(self, coords, pi, norm, psi, z, noise) -> jax.Array:
+        """Each candidate scored by its own posterior head (`_head_scores`)."""
+        k = coords.shape[0]
         _, _, head = post.split_head(self.post_spec, psi)
         h = self._candidate_features(pi, norm, psi, coords, z, noise)  # [2k, B, hidden]
         pair = jnp.stack([h[:k], h[k:]], 1)  # [k, 2, B, hidden]
-        if hp.posterior == "candidate":
-            return jax.vmap(self._head_scores, (None, 0, None))(head, pair, u)
-        d = u.shape[-1]
-        return jnp.mean(post.head_log_prob(head, pair, u), axis=-1) + d * LOG2
+        return jax.vmap(self._head_scores, (None, 0, None))(head, pair, noise.u)
+
+    def _full_pairs(self, coords, pi, norm, psi, z, noise) -> jax.Array:
+        """Each candidate scored by its own fully refitted posterior (`_full_scores`)."""
+        k = coords.shape[0]
+        x = norm(self._candidate_rollouts(pi, norm, coords, z, noise))  # [2k, B, obs]
+        pair = jnp.stack([x[:k], x[k:]], 1)  # [k, 2, B, obs]
+        return jax.vmap(self._full_scores, (None, 0, None))(psi, pair, noise.u)
+
+    def _current_pairs(self, coords, pi, norm, psi, z, noise) -> jax.Array:
+        """Each candidate scored by the base posterior (eq. 7)."""
+        u, k = noise.u, coords.shape[0]
+        _, _, head = post.split_head(self.post_spec, psi)
+        h = self._candidate_features(pi, norm, psi, coords, z, noise)  # [2k, B, hidden]
+        pair = jnp.stack([h[:k], h[k:]], 1)  # [k, 2, B, hidden]
+        return jnp.mean(post.head_log_prob(head, pair, u), axis=-1) + u.shape[-1] * LOG2
+
+    def _head_phi(self, psi: jax.Array, x_phi: jax.Array, u: jax.Array) -> jax.Array:
+        trunk, trunk_params, head = post.split_head(self.post_spec, psi)
+        return self._head_scores(head, post.features(trunk, trunk_params, x_phi), u)
+
+    def _full_phi(self, psi: jax.Array, x_phi: jax.Array, u: jax.Array) -> jax.Array:
+        return self._full_scores(psi, x_phi, u)
+
+    def _current_phi(self, psi: jax.Array, x_phi: jax.Array, u: jax.Array) -> jax.Array:
+        return jax.vmap(lambda x: post.mi_estimate(self.post_spec, psi, x, u))(x_phi)
 
     def _candidates(self, coords: jax.Array) -> tuple[jax.Array, jax.Array]:
         """(index, delta) [2k] of the antithetic candidates π̄ + σ_p·e_i, then π̄ - σ_p·e_i."""
@@ -453,24 +469,24 @@ class SkillsetEmpowerment:
         Candidates share each step's background (common random numbers), so its soft-argmax
         sums are computed once per step and skill for each distinct convolution — the greedy
         one and the 2·|conv| that perturb one of its weights — and each candidate's keypoints
-        are those sums corrected at its sprites' pixels (`secli.nets.painted_keypoints`).  The
+        are those sums corrected at its sprites' pixels (`secli.core.nets.painted_keypoints`).  The
         policy head of candidate c runs on the shared weights with a rank-one correction.
         Equal to the rendered path up to float rounding (tests/test_nets.py).
         """
-        env, p, spec, hp = self.env, self.env_params, self.policy_spec, self.hp
+        env, params, spec, hp = self.env, self.env_params, self.policy_spec, self.hp
         index, delta = self._candidates(coords)
         conv_size = spec.conv_params
         eye = hp.perturb_std * jnp.eye(conv_size)
         convs = jnp.concatenate([pi[None, :conv_size], pi[:conv_size] + eye, pi[:conv_size] - eye])
         variant = jnp.where(index < conv_size, 1 + index + conv_size * (delta < 0), 0)  # [C]
-        backgrounds = jax.vmap(jax.vmap(lambda k: env.background(k, p)))(noise.env_keys)
+        backgrounds = jax.vmap(jax.vmap(lambda k: env.background(k, params)))(noise.env_keys)
         # The policy reads the observations after steps 1 .. n-1 (not s_n): [V, n-1, B, ...].
         stats = jax.vmap(lambda w: image_stats(spec, w, backgrounds[:-1]))(convs)
-        obs0, state0 = env.reset(jax.random.PRNGKey(0), p)
+        obs0, state0 = env.reset(jax.random.PRNGKey(0), params)
         count, batch = index.shape[0], noise.u.shape[0]
 
         def painted(net, conv, stats_b, state):  # one skill's keypoints after a step
-            sprites = env.sprites(state, p)
+            sprites = env.sprites(state, params)
             rows, cols = sprite_pixels(sprites.cells, env.sprite_shape)
             under = stats_b.logits[rows, cols]  # [S, h, w, K]
             return painted_keypoints(
@@ -492,7 +508,7 @@ class SkillsetEmpowerment:
         def act(keypoints, state, keys, eps):  # one primitive step of every candidate's skills
             x = jnp.concatenate([keypoints, zc], -1)
             mean = apply_perturbed(spec.head, pi[conv_size:], head_index, head_delta, x)
-            return transition(keys, state, mean + hp.sigma0 * eps, p)
+            return transition(keys, state, mean + hp.sigma0 * eps, params)
 
         def body(carry, xs):
             keypoints, state = carry
@@ -524,7 +540,7 @@ class SkillsetEmpowerment:
         """Fit a posterior head to each candidate of an antithetic pair and score it (eqs. 16–17).
 
         Each candidate's posterior is the base posterior with its output layer refitted by
-        `candidate_steps` fixed-length gradient steps (`secli.posterior.normalized_descent`) of
+        `candidate_steps` fixed-length gradient steps (`secli.core.posterior.normalized_descent`) of
         maximum likelihood on that candidate's own rollouts, which it then scores: a
         linear-Gaussian head over the base posterior's features (`candidate_fit: head`; cheap,
         and little room to fit sampling noise).  pair_h: features [2, B, hidden] of the (+, -)
@@ -547,8 +563,8 @@ class SkillsetEmpowerment:
         steps, lr = self.hp.candidate_steps, self.hp.candidate_lr
 
         def fit_full(x):
-            def loss(p):
-                return -jnp.mean(post.log_prob(self.post_spec, p, x, u))
+            def loss(weights):
+                return -jnp.mean(post.log_prob(self.post_spec, weights, x, u))
 
             psi_c = post.normalized_descent(loss, psi, steps, lr)
             return post.mi_estimate(self.post_spec, psi_c, x, u)

@@ -17,9 +17,9 @@ import jax
 import jax.numpy as jnp
 import optax
 
-from secli import posterior as post
 from secli.algos.ppo_skills import PPOSkills, SkillsState
-from secli.skillset import LOG2, Normalizer, image_posterior
+from secli.core import posterior as post
+from secli.core.skillset import LOG2, Normalizer, image_posterior
 
 
 class VIC(PPOSkills):

@@ -14,7 +14,8 @@ background drawn from the step's key alone, with sprites painted on it in order,
     state = env.transition(key, state, action, params)      # `step` without the observation
 
 hold exactly for every `step`.  Candidate skillsets that share a step's key share its background,
-so image networks compute it once (`secli.nets.painted_keypoints`) instead of once per candidate.
+so image networks compute it once (`secli.core.nets.painted_keypoints`) instead of once per
+candidate.
 
 Parameters are a `typing.NamedTuple` whose fields are Python scalars (or tuples of scalars) with
 defaults: the pipeline's `env:` section overrides them by name, so the field names, types and

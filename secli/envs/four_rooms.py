@@ -27,6 +27,7 @@ from typing import Any, ClassVar, NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from secli.envs.base import Env
 
@@ -60,6 +61,13 @@ def _move(offset: jax.Array, delta: jax.Array, step_size: float, room_half: floa
 
 def _clip_action(action: jax.Array) -> jax.Array:
     return jnp.clip(jnp.asarray(action, jnp.float32), -1.0, 1.0)
+
+
+def _goal_agent(u: jax.Array, p: Any) -> jax.Array:
+    """The agent part of a reachable goal: unit skills u [..., 2] -> a position in the room of
+    u's signs (u ≥ 0 -> +), uniform over the room when u is uniform on [-1, 1]²."""
+    sign = jnp.where(u >= 0, 1.0, -1.0)
+    return sign * (p.room_centre - p.room_half) + 2 * p.room_half * u
 
 
 _COMMON_RULES: dict[str, dict] = {
@@ -121,6 +129,16 @@ class FourRoomsNav(Env):
     def underlying(self, state: FourRoomsNavState) -> jax.Array:
         """Global agent position (x, y): float32 [2]."""
         return state.centre + state.agent
+
+    def reachable_goal(self, u: jax.Array, params: Params) -> jax.Array:
+        """The reachable state g [..., 2] of unit skills u [..., 2] (GCRL's goals, appendix F):
+        a one-to-one map onto the union of the rooms, uniform when u is."""
+        return _goal_agent(u, params)
+
+    def log_goal_density(self, params: Params) -> float:
+        """log p(g) of the uniform reachable-goal distribution (the map's log-Jacobian
+        subtracted from the unit cube's log density)."""
+        return float(-2 * np.log(2.0) - 2 * np.log(2 * params.room_half))
 
 
 class FourRoomsPnP(Env):
@@ -190,3 +208,16 @@ class FourRoomsPnP(Env):
     def underlying(self, state: FourRoomsPnPState) -> jax.Array:
         """Global positions (x_agent, y_agent, x_object, y_object): float32 [4]."""
         return jnp.concatenate([state.centre + state.agent, state.centre + state.obj])
+
+    def reachable_goal(self, u: jax.Array, params: Params) -> jax.Array:
+        """The reachable state g [..., 4] of unit skills u [..., 4]: the agent as in
+        `FourRoomsNav.reachable_goal`, the object at sign·room_centre + room_half·u in the
+        agent's room (they share one)."""
+        sign = jnp.where(u[..., :2] >= 0, 1.0, -1.0)
+        obj = sign * params.room_centre + params.room_half * u[..., 2:]
+        return jnp.concatenate([_goal_agent(u[..., :2], params), obj], axis=-1)
+
+    def log_goal_density(self, params: Params) -> float:
+        """log p(g) of the uniform reachable-goal distribution."""
+        h = params.room_half
+        return float(-4 * np.log(2.0) - (2 * np.log(2 * h) + 2 * np.log(h)))

@@ -18,8 +18,9 @@ import yaml
 from rich.table import Table
 from rich.text import Text
 
+from secli.config import METHODS as CONFIG_METHODS
 from secli.errors import UserError
-from secli.jsonl import read_records
+from secli.run.jsonl import read_records
 
 OURS = "skillset_empowerment"
 CURRENT = f"{OURS} (current)"  # the eq. 7 ablation: posterior trained on the current skillset
@@ -45,8 +46,9 @@ PAPER: dict[tuple[str, str], tuple[float, float]] = {
     ("ant", OURS): (16.8, 1.8),
 }
 DOMAINS = ("four_rooms_nav", "four_rooms_pnp", "qr_nav", "qr_pnp", "mountain_car", "ant")
-METHODS = (OURS, CURRENT, "vic", "gcrl", "rig")
-"""Row and column order; other domains and methods follow, sorted."""
+METHODS = (OURS, CURRENT, *(m for m in CONFIG_METHODS if m != OURS))
+"""Row and column order (the method table's, the eq. 7 ablation after Skillset Empowerment);
+other domains and methods follow, sorted."""
 
 HEADER = (
     "Held-out skillset size Ĩ(Z; S_n) in nats (`secli eval`, latest update of each run):"

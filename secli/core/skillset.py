@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from secli.nets import MLPSpec, Net, keypoint_spec
+from secli.core.nets import MLPSpec, Net, keypoint_spec
 
 LOG2 = float(np.log(2.0))
 

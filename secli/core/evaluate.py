@@ -20,8 +20,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from secli import posterior as post
-from secli.skillset import Normalizer, entropy_z, rollout, sample_noise
+from secli.core import posterior as post
+from secli.core.skillset import Normalizer, entropy_z, rollout, sample_noise
 
 NO_INFORMATION_PER_DIM = -0.5 * float(np.log(2 * np.pi * np.e / 12.0))
 

@@ -44,17 +44,17 @@ def update_flops(algo: Any) -> float:
     backward pass costs two forward passes), and the candidates' scoring and refits; the actors,
     critics and environment are left out (each under 1 % on four_rooms_nav).  For keypoint
     networks on a layered env the count is that of rendered images, an overstatement: the
-    candidates' keypoints are then computed from shared backgrounds (`secli.nets`).
+    candidates' keypoints are then computed from shared backgrounds (`secli.core.nets`).
     """
-    hp, p, n = algo.hp, algo.num_params, algo.horizon
+    hp, num, n = algo.hp, algo.num_params, algo.horizon
     batch, post_macs = hp.batch, algo.post_spec.macs
-    rollouts = n * (2 * p + 3) * batch * algo.policy_spec.macs
+    rollouts = n * (2 * num + 3) * batch * algo.policy_spec.macs
     base = (1 + 3 * hp.posterior_steps) * batch * post_macs
-    candidates = (2 * p + 2) * batch * post_macs
+    candidates = (2 * num + 2) * batch * post_macs
     if hp.posterior == "candidate" and hp.candidate_fit == "head":
         spec = algo.post_spec  # the head: (hidden + 1)·2d weights and biases
         head_macs = spec.num_params - spec.split_head()[1] - spec.out_size
-        candidates += (2 * p + 2) * batch * head_macs * (1 + 3 * hp.candidate_steps)
+        candidates += (2 * num + 2) * batch * head_macs * (1 + 3 * hp.candidate_steps)
     elif hp.posterior == "candidate":
         candidates *= 1 + 3 * hp.candidate_steps
     return 2.0 * (rollouts + base + candidates)
@@ -62,13 +62,13 @@ def update_flops(algo: Any) -> float:
 
 def time_update(cfg: PipelineConfig, devices: int, repeats: int) -> dict[str, Any]:
     """Compile and time one update of `cfg` on `devices` devices (see the module docstring)."""
-    from secli.stages import build_core, resolve_devices
+    from secli.run.compiled import compile_method, resolve_devices
 
-    core = build_core(cfg.env, cfg.method, len(resolve_devices(devices, cfg.method.id)))
-    state = core.init(jax.random.PRNGKey(0))
+    compiled = compile_method(cfg.env, cfg.method, len(resolve_devices(devices, cfg.method.id)))
+    state = compiled.init(jax.random.PRNGKey(0))
     key = jax.random.PRNGKey(1)
     t = time.perf_counter()
-    compiled = core.step.lower(state, key, 0).compile()
+    compiled = compiled.update_at.lower(state, key, 0).compile()
     compile_s = time.perf_counter() - t
     state, _ = compiled(state, key, 0)
     jax.block_until_ready(state)
@@ -80,15 +80,15 @@ def time_update(cfg: PipelineConfig, devices: int, repeats: int) -> dict[str, An
         times.append(time.perf_counter() - t)
     sec = statistics.median(times)
     row = {
-        "num_params": core.algo.num_params,
+        "num_params": compiled.algo.num_params,
         "policy_hidden": list(cfg.method.policy_hidden),
         "devices": devices,
         "compile_s": compile_s,
         "ms_per_update": 1000 * sec,
     }
     if cfg.method.id == "skillset_empowerment":
-        flops = update_flops(core.algo)
-        skills = (2 * core.algo.num_params + 3) * cfg.method.batch
+        flops = update_flops(compiled.algo)
+        skills = (2 * compiled.algo.num_params + 3) * cfg.method.batch
         row.update(rollouts_per_s=skills / sec, flops_per_update=flops, flops_per_s=flops / sec)
     return row
 

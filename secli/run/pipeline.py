@@ -1,7 +1,7 @@
 """`run_pipeline`: a pipeline's stages in order, in one run directory.
 
-The top of the I/O layer: it alone imports every stage (`secli.stages` for train and eval,
-`secli.visualize`, `secli.hier_stage`), so no stage imports another's caller.
+The top of the I/O layer: of the modules in `secli.run` it alone imports the stages it runs
+(`train`, `evaluate`, `visualize`, `hier_policy`); no stage imports another.
 """
 
 from __future__ import annotations
@@ -14,9 +14,10 @@ from typing import Any
 from rich.console import Console
 
 from secli.config import PipelineConfig
-from secli.hier_stage import hier_policy_run
-from secli.stages import evaluate_run, train
-from secli.visualize import visualize_run
+from secli.run.evaluate import evaluate_run
+from secli.run.hier_policy import hier_policy_run
+from secli.run.train import train
+from secli.run.visualize import visualize_run
 
 
 def run_pipeline(
@@ -31,7 +32,7 @@ def run_pipeline(
     """Run the stages `cfg.stages` lists, in order; `report(stage, result)` after each.
 
     Results: train -> `TrainResult`, eval -> the eval record, visualize -> the figure paths,
-    hier_policy -> the summary record (`secli.hier_stage`).
+    hier_policy -> the summary record (`secli.run.hier_policy`).
     """
     run_dir = Path(run_dir)
     for stage in cfg.stages:

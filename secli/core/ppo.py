@@ -23,12 +23,10 @@ from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 import optax
 
-from secli.nets import MLPSpec, Net, init_mlp, mlp_apply
-
-_HALF_LOG_2PI = 0.5 * float(np.log(2 * np.pi))
+from secli.core.gaussian import HALF_LOG_2PI, diagonal_log_density
+from secli.core.nets import MLPSpec, Net, init_mlp, mlp_apply
 
 
 class DecisionEnv(NamedTuple):
@@ -96,7 +94,7 @@ class Transition(NamedTuple):
 def gaussian_log_prob(x: jax.Array, mean: jax.Array, log_std: jax.Array) -> jax.Array:
     """log N(x; mean, e^{2 log_std}) summed over the last axis."""
     z = (x - mean) * jnp.exp(-log_std)
-    return jnp.sum(-0.5 * z**2 - log_std - _HALF_LOG_2PI, axis=-1)
+    return diagonal_log_density(z, log_std)
 
 
 class Learner:
@@ -189,7 +187,7 @@ class Learner:
                 ratio * adv, jnp.clip(ratio, 1 - s.clip, 1 + s.clip) * adv
             ).mean()
             value_loss = 0.5 * jnp.mean((self.value(p, b.obs) - tgt) ** 2)
-            entropy = jnp.sum(log_std + 0.5 + _HALF_LOG_2PI)
+            entropy = jnp.sum(log_std + 0.5 + HALF_LOG_2PI)
             total = -surrogate + s.value_coef * value_loss - s.entropy_coef * entropy
             return total, (value_loss, entropy)
 

@@ -1,6 +1,6 @@
 """The `hier_policy` stage: downstream agents over a run's skillset (paper appendix E).
 
-Three PPO agents learn the same task (`secli.tasks`) for the same number of primitive steps:
+Three PPO agents learn the same task (`secli.core.tasks`) for the same number of primitive steps:
 `trained` chooses skills of the run's latest skillset, `untrained` skills of its update-0
 skillset, `flat` primitive actions.  Writes into OUT (default `RUN_DIR/hier/<task>/`):
 
@@ -24,11 +24,11 @@ import jax
 import numpy as np
 import orbax.checkpoint as ocp
 
+from secli.core.hier import flat_agent_env, skill_agent_env
+from secli.core.ppo import PPO, DecisionEnv, PPOSettings
+from secli.core.tasks import resolve_task, tasks_of
 from secli.errors import UserError
-from secli.hier import flat_agent_env, skill_agent_env
-from secli.rl.ppo import PPO, DecisionEnv, PPOSettings
-from secli.stages import Skillset, load_skillset
-from secli.tasks import resolve_task, tasks_of
+from secli.run.run_dir import Skillset, load_skillset
 
 AGENTS = ("trained", "untrained", "flat")
 
@@ -57,7 +57,7 @@ def hier_policy_run(
     out = Path(out) if out is not None else sk.run_dir / "hier" / chosen.name
     if out.exists() and not out.is_dir():
         raise UserError(f"--out {out}: is a file; give a directory")
-    n = int(sk.core.env_params.horizon)
+    n = int(sk.compiled.env_params.horizon)
     settings = PPOSettings(
         num_envs=hp.num_envs,
         rollout_len=hp.rollout_skills,
@@ -72,8 +72,8 @@ def hier_policy_run(
         "trained": _skill_env(sk, chosen, hp.skills_per_episode),
         "untrained": _skill_env(load_skillset(sk.run_dir, 0), chosen, hp.skills_per_episode),
         "flat": flat_agent_env(
-            sk.core.env,
-            sk.core.env_params,
+            sk.compiled.env,
+            sk.compiled.env_params,
             chosen,
             sk.state.norm,
             cfg.method.sigma0,
@@ -125,14 +125,14 @@ def hier_policy_run(
 
 
 def _skill_env(sk: Skillset, task: Any, skills_per_episode: int) -> DecisionEnv:
-    algo, hp = sk.core.algo, sk.cfg.method
+    algo, hp = sk.compiled.algo, sk.cfg.method
 
     def skill_action(obs: jax.Array, z: jax.Array) -> jax.Array:
         return algo.policy_mean(sk.pi, sk.state.norm, obs, z)
 
     return skill_agent_env(
-        sk.core.env,
-        sk.core.env_params,
+        sk.compiled.env,
+        sk.compiled.env_params,
         task,
         sk.state.norm,
         skill_action,

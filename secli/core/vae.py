@@ -14,9 +14,8 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from secli.nets import MLPSpec, init_mlp, mlp_apply
-
-_HALF_LOG_2PI = 0.5 * float(np.log(2 * np.pi))
+from secli.core.gaussian import diagonal_log_density
+from secli.core.nets import MLPSpec, init_mlp, mlp_apply
 
 
 class VAE(NamedTuple):
@@ -54,7 +53,7 @@ class VAE(NamedTuple):
         mean, log_var = self.encode(params, x)
         z = mean + jnp.exp(0.5 * log_var) * jax.random.normal(key, mean.shape)
         residual = (x - self.decode(params, z)) / self.obs_std
-        log_lik = jnp.sum(-0.5 * residual**2 - np.log(self.obs_std) - _HALF_LOG_2PI, axis=-1)
+        log_lik = diagonal_log_density(residual, np.log(self.obs_std))
         kl = 0.5 * jnp.sum(jnp.exp(log_var) + mean**2 - 1.0 - log_var, axis=-1)
         return jnp.mean(kl - log_lik)
 

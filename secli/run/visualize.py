@@ -12,7 +12,7 @@ as PNG files in `RUN_DIR/figures/` (`_untrained` before `.png` for update 0):
                       updates, from metrics.jsonl and eval.jsonl (trained only)
     before_after.png  h_sn of update 0 beside the checkpoint's (trained only)
 
-The JAX part (`_sampler`) draws the samples; the `_draw_*` functions take numpy arrays.
+`secli.core.figures` draws the samples (JAX); the `_draw_*` functions here take numpy arrays.
 """
 
 from __future__ import annotations
@@ -23,21 +23,18 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from secli import posterior as post
-from secli.checkpoint import Checkpoints
+from secli.core.figures import ROLLOUTS, SKILLS, figure_sampler
 from secli.errors import UserError
-from secli.evaluate import EvalSettings, fit_posterior, posterior_image
-from secli.jsonl import read_records
-from secli.skillset import rollout_trajectory, sample_noise
-from secli.stages import CHECKPOINTS, EVALS, METRICS, Skillset, load_skillset
+from secli.run.checkpoint import Checkpoints
+from secli.run.compiled import Compiled
+from secli.run.jsonl import read_records
+from secli.run.run_dir import CHECKPOINTS, EVALS, METRICS, Skillset, load_skillset
 
-SKILLS, ROLLOUTS, POSTERIOR_SAMPLES = 4, 12, 5  # the paper's H(S_n|Z) and H(Z|S_n) figures
 MIN_SKILLS = 16  # the posterior of h_z.png is fitted on the N rollouts
 COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
 QR_JITTER = 0.3  # cells: QR states are integer cells, jittered so that stacked points show
@@ -115,51 +112,17 @@ class _Data(NamedTuple):
 
 def _figure_data(key: jax.Array, sk: Skillset, num: int) -> _Data:
     """Roll out `num` i.i.d. skills and 4 skills 12 times each; fit a posterior on the first."""
-    arrays = jax.device_get(_sampler(sk.core, sk.cfg.method, num)(key, sk.state))
+    arrays = jax.device_get(_sampler(sk.compiled, sk.cfg.method, num)(key, sk.state))
     return _Data(**{k: np.asarray(v) for k, v in arrays.items()})
 
 
 @functools.lru_cache(maxsize=4)
-def _sampler(core: Any, hp: Any, num: int) -> Callable[..., dict[str, jax.Array]]:
-    """The jitted `(key, state) -> arrays of _Data` of one core: one compile serves every
-    checkpoint of a run (the greedy skillset is built from the traced state, as `load_skillset`
-    builds it).  All rollouts share one scan (as `secli.evaluate.sample_skillset` draws them):
-    the `num` i.i.d. skills first, then 12 of each of the 4 skills."""
-    env, env_params, algo = core.env, core.env_params, core.algo
-    d, rep = hp.skill_dim, SKILLS * ROLLOUTS
-
-    @jax.jit
-    def compute(key: jax.Array, state: Any) -> dict[str, jax.Array]:
-        phi, pi = algo.greedy(state)
-        k_noise, k_u, k_fit, k_post = jax.random.split(key, 4)
-        noise = sample_noise(k_noise, num + rep, d, int(env_params.horizon), env.action_size)
-        u4 = jax.random.uniform(k_u, (SKILLS, d), jnp.float32, -1.0, 1.0)
-        noise = noise._replace(u=noise.u.at[num:].set(jnp.repeat(u4, ROLLOUTS, axis=0)))
-        u, z = noise.u, jnp.exp(phi) * noise.u
-
-        def mean_action(obs):
-            return algo.policy_mean(pi, state.norm, obs, z[None])
-
-        obs, states = rollout_trajectory(env, env_params, mean_action, noise, hp.sigma0)
-        settings = EvalSettings(image=posterior_image(env))
-        n_train = int(num * settings.train_fraction)  # the rest validates: no test split here
-        spec, psi, norm = fit_posterior(
-            k_fit, obs[-1, :num], u[:num], settings, slice(0, n_train), slice(n_train, num)
-        )
-        x = norm(obs[-1, num:].reshape(SKILLS, ROLLOUTS, -1)[:, :POSTERIOR_SAMPLES])
-        mean, log_std = post.gaussian(spec, psi, x)
-        post_u = mean + jnp.exp(log_std) * jax.random.normal(k_post, mean.shape)
-        return {
-            "start": states[0, 0],
-            "state_n": states[-1, :num],
-            "rep_state_n": states[-1, num:].reshape(SKILLS, ROLLOUTS, -1),
-            "z": z[num::ROLLOUTS],
-            "post_z": jnp.exp(phi) * post_u,
-            "frames": jnp.swapaxes(obs[:, num::ROLLOUTS], 0, 1),
-            "phi": phi,
-        }
-
-    return compute
+def _sampler(compiled: Compiled, hp: Any, num: int) -> Callable[..., dict[str, jax.Array]]:
+    """`figure_sampler` of one compiled method, built once: one compile serves every checkpoint
+    of a run."""
+    return figure_sampler(
+        compiled.env, compiled.env_params, compiled.algo, hp.skill_dim, hp.sigma0, num
+    )
 
 
 # ------------------------------------------------------------------------------------- labels

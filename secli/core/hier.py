@@ -5,7 +5,7 @@ Paper appendix E: the higher-level policy outputs a skill z = e^φ·tanh(a) in t
 primitive steps with its action noise σ0, exactly as during skill learning.  The flat agent
 chooses primitive actions itself, executed with the same N(0, σ0²) actuator noise the skills
 have (so neither agent acts more precisely than the other; the domain then clips).  Both are
-`DecisionEnv`s for `secli.rl.ppo`, with the same task (`secli.tasks`), episode length
+`DecisionEnv`s for `secli.core.ppo`, with the same task (`secli.core.tasks`), episode length
 (`skills_per_episode` times n primitive steps) and observation: the domain's normalised
 observation, the goal divided by the task's scale, and the fraction of the episode's decisions
 taken.
@@ -19,8 +19,8 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from secli.rl.ppo import DecisionEnv
-from secli.tasks import Task
+from secli.core.ppo import DecisionEnv
+from secli.core.tasks import Task
 
 
 class AgentState(NamedTuple):
@@ -40,25 +40,30 @@ def skill_from_action(action: jax.Array, phi: jax.Array) -> jax.Array:
 class _Episodes:
     """Reset and observation shared by both agents (`limit` decisions per episode)."""
 
-    def __init__(self, env: Any, p: Any, task: Task, normalize: Callable, limit: int) -> None:
-        self.env, self.p, self.task, self.normalize, self.limit = env, p, task, normalize, limit
+    def __init__(
+        self, env: Any, env_params: Any, task: Task, normalize: Callable, limit: int
+    ) -> None:
+        self.env, self.env_params, self.task = env, env_params, task
+        self.normalize, self.limit = normalize, limit
         self.obs_size = env.observation_size + task.goal_size + 1
 
     def observe(self, st: AgentState) -> jax.Array:
-        goal = st.goal / self.task.goal_scale(self.p)
+        goal = st.goal / self.task.goal_scale(self.env_params)
         used = (st.t / self.limit).astype(jnp.float32)[None]
         return jnp.concatenate([self.normalize(st.obs), goal, used])
 
     def reset(self, key: jax.Array) -> tuple[jax.Array, AgentState]:
         k_env, k_goal = jax.random.split(key)
-        obs, env_state = self.env.reset(k_env, self.p)
-        st = AgentState(env_state, obs, self.task.sample_goal(k_goal, self.p), jnp.int32(0))
+        obs, env_state = self.env.reset(k_env, self.env_params)
+        st = AgentState(
+            env_state, obs, self.task.sample_goal(k_goal, self.env_params), jnp.int32(0)
+        )
         return self.observe(st), st
 
     def primitive(self, key: jax.Array, st: AgentState, action: jax.Array):
         """One primitive step: (state after it, its task reward, success)."""
-        obs, env_state, *_ = self.env.step(key, st.env_state, action, self.p)
-        reward, success = self.task.step_reward(action, env_state, st.goal, self.p)
+        obs, env_state, *_ = self.env.step(key, st.env_state, action, self.env_params)
+        reward, success = self.task.step_reward(action, env_state, st.goal, self.env_params)
         return st._replace(env_state=env_state, obs=obs), reward, success
 
 

@@ -1,15 +1,14 @@
-"""Diagonal-Gaussian variational posteriors q(z | s_n, c) and the variational MI estimate.
+"""Diagonal-Gaussian variational posteriors q(z | s_n) and the variational MI estimate.
 
 The posterior predicts the *unit* skill u = z / e^φ ∈ [-1, 1]^d, so its outputs stay O(1) whatever
 φ is; by the change of variables log q(z) = log N(u; m, s²) - d·φ, and the estimate of paper eq. 8,
 
     Ĩ = E[log q(z | s_n) - log φ(z)] = E[log N(u; m(s_n), s(s_n)²)] + d·log 2   (nats),
 
-has φ cancel exactly.  `c` is an optional conditioning vector (which candidate skillset produced
-the sample, see `secli.algos.skillset_empowerment`).  The network is an MLP over
-[normalised s_n, c] -> [m (d), raw log-std (d)]; the log-std is squashed into [LOG_STD_MIN,
-LOG_STD_MAX].  A fresh posterior predicts the marginal of u ~ U[-1, 1]^d (mean 0, std 1/√3), so
-an untrained or early-stopped posterior reads the no-information value, never less.
+has φ cancel exactly.  The network (an MLP, or a keypoint network on images) maps the normalised
+s_n to [m (d), raw log-std (d)]; the log-std is squashed into [LOG_STD_MIN, LOG_STD_MAX].  A
+fresh posterior predicts the marginal of u ~ U[-1, 1]^d (mean 0, std 1/√3), so an untrained or
+early-stopped posterior reads the no-information value, never less.
 """
 
 from __future__ import annotations
@@ -21,11 +20,11 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from secli.nets import MLPSpec, Net, keypoint_spec
-from secli.skillset import LOG2
+from secli.core.gaussian import diagonal_log_density
+from secli.core.nets import MLPSpec, Net, keypoint_spec
+from secli.core.skillset import LOG2
 
 LOG_STD_MIN, LOG_STD_MAX = -7.0, 1.0
-_HALF_LOG_2PI = 0.5 * float(np.log(2 * np.pi))
 # raw output 0 <-> log-std 0 (unit std).
 _RAW_OFFSET = float(np.log(-LOG_STD_MIN / LOG_STD_MAX))
 # The raw output giving std 1/√3, the best Gaussian fit to u ~ U[-1, 1].
@@ -41,8 +40,8 @@ def posterior_spec(
     hidden: tuple[int, ...],
     image: tuple[tuple[int, int, int], int, float] | None = None,
 ) -> Net:
-    """Spec of a posterior over `input_size` inputs (normalised s_n plus conditioning): an MLP,
-    or with `image` = (image_shape, maps, sharpness) a keypoint network (`secli.nets`) over the
+    """Spec of a posterior over `input_size` inputs (normalised s_n, then any extra inputs): an MLP,
+    or with `image` = (image_shape, maps, sharpness) a keypoint network (`secli.core.nets`) over the
     image and any inputs after it."""
     if image is None:
         return MLPSpec((input_size, *hidden, 2 * skill_dim), "relu")
@@ -81,7 +80,7 @@ def _mean_log_std(out: jax.Array) -> tuple[jax.Array, jax.Array]:
 def _gaussian_log_prob(out: jax.Array, u: jax.Array) -> jax.Array:
     mean, log_std = _mean_log_std(out)
     z = (u - mean) * jnp.exp(-log_std)
-    return jnp.sum(-0.5 * z**2 - log_std - _HALF_LOG_2PI, axis=-1)
+    return diagonal_log_density(z, log_std)
 
 
 def split_head(spec: Net, psi: jax.Array) -> tuple[Net, jax.Array, jax.Array]:

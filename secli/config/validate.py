@@ -1,0 +1,364 @@
+"""Pipeline files: YAML loading, `--set` overrides, validation against the schema, dumping.
+
+    cfg = load_pipeline("pipelines/four_rooms_nav.yaml", ["train.updates=10"])
+    text = dump_yaml(cfg)  # fully resolved: every default filled in
+    assert config_from_dict(yaml.safe_load(text)) == cfg
+
+Every problem with the user's input raises `secli.errors.UserError` with one line naming the
+source, the dotted key path, the bad value and what is allowed.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import difflib
+import functools
+import importlib.util
+import math
+import operator
+import re
+import reprlib
+import typing
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from secli.config.fields import REQUIRED
+from secli.config.methods import METHODS, MethodConfig
+from secli.config.schema import EnvConfig, PipelineConfig
+from secli.errors import UserError
+
+_BOUNDS = {
+    "gt": (operator.gt, ">"),
+    "ge": (operator.ge, ">="),
+    "lt": (operator.lt, "<"),
+    "le": (operator.le, "<="),
+}
+_SWITCHABLE = ("env", "method")  # sections whose `id` picks the schema of their other keys
+_SCIENTIFIC = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")  # YAML 1.1 reads 1e-3 as a str
+
+
+def _cross_section_problems(cfg: PipelineConfig) -> Iterator[tuple[str, str]]:
+    """(field, message) for each rule that ties sections together (imports the env's module)."""
+    from secli.core.tasks import resolve_task, tasks_of
+    from secli.envs import env_class
+
+    env = env_class(cfg.env.id)
+    for extra in env.extras:
+        if importlib.util.find_spec(extra) is None:
+            yield (
+                "env.id",
+                f"{cfg.env.id} needs the optional {extra} extra: pip install -e '.[{extra}]'",
+            )
+    if env.image_shape is None:
+        for path, value in (
+            ("method.net", getattr(cfg.method, "net", "mlp")),
+            ("eval.posterior_net", cfg.eval.posterior_net),
+        ):
+            if value == "keypoint":
+                yield (
+                    path,
+                    f"keypoint networks read images; {cfg.env.id} declares no image_shape"
+                    " (use mlp)",
+                )
+    yield from cfg.method.env_problems(env)
+    if "hier_policy" in cfg.stages and resolve_task(cfg.env.id, cfg.hier_policy.task) is None:
+        known = ", ".join(tasks_of(cfg.env.id)) or "none yet"
+        yield (
+            "hier_policy.task",
+            f"no task {cfg.hier_policy.task!r} for env {cfg.env.id}; its tasks: {known}",
+        )
+
+
+def load_pipeline(path: str | Path, overrides: Iterable[str] = ()) -> PipelineConfig:
+    """Read, override (`KEY=VALUE` strings, as given to `--set`) and validate a pipeline file."""
+    source = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise UserError(f"{source}: no such file") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise UserError(f"{source}: cannot read: {getattr(e, 'strerror', None) or e}") from e
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise UserError(f"{source}: {_yaml_problem(e)}") from e
+    if data is None:
+        raise UserError(f"{source}: file is empty; expected a mapping with name, env, method")
+    return config_from_dict(data, source, overrides)
+
+
+def config_from_dict(
+    data: Any, source: str = "<dict>", overrides: Iterable[str] = ()
+) -> PipelineConfig:
+    """Validate plain data (a parsed pipeline, or a run's saved config) into a `PipelineConfig`."""
+    validator = _Validator(source)
+    data = copy.deepcopy(validator.mapping(data, ""))
+    validator.overridden = _apply_overrides(data, overrides, source)
+    cfg = validator.build(PipelineConfig, data, "")
+    for name, message in _cross_section_problems(cfg):
+        raise validator.fail(name, message)
+    return cfg
+
+
+def config_to_dict(cfg: PipelineConfig) -> dict[str, Any]:
+    """The fully resolved config as plain YAML-able data; `config_from_dict` reads it back."""
+    return _plain(cfg)
+
+
+def dump_yaml(cfg: PipelineConfig) -> str:
+    """The fully resolved config as YAML text (lists in flow style)."""
+    return yaml.dump(config_to_dict(cfg), Dumper=_Dumper, sort_keys=False)
+
+
+class _Dumper(yaml.SafeDumper):
+    pass
+
+
+_Dumper.add_representer(
+    list, lambda d, v: d.represent_sequence("tag:yaml.org,2002:seq", v, flow_style=True)
+)
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, EnvConfig):
+        return {"id": value.id, **_plain(value.params)}
+    if dataclasses.is_dataclass(value):
+        head = {"id": value.id} if isinstance(value, MethodConfig) else {}
+        return head | {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _apply_overrides(data: dict, overrides: Iterable[str], source: str) -> tuple[str, ...]:
+    """Apply `KEY=VALUE` overrides to `data` in place; returns the keys set.
+
+    Setting `env.id` or `method.id` to a new id drops that section's other keys unless they were
+    also given with --set: they were written for the old id.
+    """
+    keys = []
+    for item in overrides:
+        key, eq, text = item.partition("=")
+        parts = key.strip().split(".")
+        if not eq or not all(parts):
+            raise UserError(f"{source}: --set {item!r}: expected KEY=VALUE, e.g. train.updates=10")
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError as e:
+            raise UserError(f"{source}: --set {item!r}: VALUE is not valid YAML") from e
+        node = data
+        for i, part in enumerate(parts[:-1]):
+            if node.get(part) is None:
+                node[part] = {}
+            node = node[part]
+            if not isinstance(node, dict):
+                where = ".".join(parts[: i + 1])
+                raise UserError(f"{source}: --set {item!r}: {where} is not a mapping")
+        if parts[1:] == ["id"] and parts[0] in _SWITCHABLE and node.get("id") != value:
+            # The file's other keys belong to its own env/method: keep only the --set ones.
+            node = data[parts[0]] = {k: v for k, v in node.items() if f"{parts[0]}.{k}" in keys}
+        node[parts[-1]] = value
+        keys.append(".".join(parts))
+    return tuple(keys)
+
+
+class _Validator:
+    """Builds config dataclasses from plain data; raises `UserError` on the first problem."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+        self.overridden: tuple[str, ...] = ()
+
+    def fail(self, path: str, message: str) -> UserError:
+        by_set = any(path == k or path.startswith((k + ".", k + "[")) for k in self.overridden)
+        where = f"{path}: " if path else ""
+        return UserError(f"{self.source}: {where}{message}{' (from --set)' if by_set else ''}")
+
+    def mapping(self, data: Any, path: str) -> dict:
+        if not isinstance(data, dict):
+            where = "" if path else " at the top level"
+            raise self.fail(path, f"expected a mapping{where}, got {_typed(data)}")
+        return data
+
+    def keys(self, data: dict, valid: Sequence[str], path: str) -> None:
+        for key in data:
+            if key not in valid:
+                raise self.fail(
+                    _join(path, str(key)),
+                    f"unknown key{_did_you_mean(key, valid)}; valid keys: {', '.join(valid)}",
+                )
+
+    def registered_id(self, data: dict, known: Sequence[str], path: str) -> str:
+        where = _join(path, "id")
+        if "id" not in data:
+            raise self.fail(where, f"missing required key; one of: {', '.join(known)}")
+        if data["id"] not in known:
+            raise self.fail(
+                where,
+                f"unknown {path} {_show(data['id'])}{_did_you_mean(data['id'], known)};"
+                f" valid: {', '.join(known)}",
+            )
+        return data["id"]
+
+    def build(self, cls: type, data: Any, path: str) -> Any:
+        """Validate mapping `data` against dataclass `cls` (None reads as {}) and construct it."""
+        data = self.mapping({} if data is None else data, path)
+        if cls is EnvConfig:
+            return self.env(data, path)
+        if cls is MethodConfig:
+            cls = METHODS[self.registered_id(data, list(METHODS), path)]
+            data = {k: v for k, v in data.items() if k != "id"}
+        fields = dataclasses.fields(cls)
+        self.keys(data, [f.name for f in fields], path)
+        hints = _hints(cls)
+        kwargs = {}
+        for f in fields:
+            where = _join(path, f.name)
+            if f.name in data:
+                kwargs[f.name] = self.value(hints[f.name], f.metadata, data[f.name], where)
+            elif f.default is REQUIRED:
+                raise self.fail(where, f"missing required key ({f.metadata['doc']})")
+        built = cls(**kwargs)
+        for name, message in getattr(built, "problems", lambda: ())():
+            raise self.fail(_join(path, name), message)
+        return built
+
+    def env(self, data: dict, path: str) -> EnvConfig:
+        from secli.envs import env_class, list_envs, param_defaults
+
+        env_id = self.registered_id(data, list_envs(), path)
+        defaults = param_defaults(env_id)
+        rules = getattr(env_class(env_id), "param_rules", {})
+        self.keys(data, ["id", *defaults], path)
+        params = {
+            name: self.value(_hint_of(d), rules.get(name, {}), data[name], _join(path, name))
+            if name in data
+            else d
+            for name, d in defaults.items()
+        }
+        for name, message in env_class(env_id).param_problems(params):
+            raise self.fail(_join(path, name), message)
+        return EnvConfig(id=env_id, params=params)
+
+    def value(self, hint: Any, rules: Mapping[str, Any], value: Any, path: str) -> Any:
+        """Check `value` against type `hint` and the constraints in `rules`; return it converted."""
+        if dataclasses.is_dataclass(hint):
+            return self.build(hint, value, path)
+        if typing.get_origin(hint) is tuple:
+            args = typing.get_args(hint)
+            variable = len(args) == 2 and args[1] is Ellipsis
+            if not isinstance(value, list | tuple):
+                what = f"of {_name(args[0])}" if variable else f"of {len(args)} values"
+                raise self.fail(path, f"expected a list {what}, got {_typed(value)}")
+            if not variable and len(value) != len(args):
+                raise self.fail(path, f"expected a list of {len(args)} values, got {_show(value)}")
+            elems = [args[0]] * len(value) if variable else args
+            return tuple(
+                self.value(h, rules, v, f"{path}[{i}]")
+                for i, (h, v) in enumerate(zip(elems, value, strict=True))
+            )
+        value = self.scalar(hint, value, path)
+        self.constraints(rules, value, path)
+        return value
+
+    def scalar(self, hint: Any, value: Any, path: str) -> Any:
+        if hint is Any:
+            return value
+        if hint is float and isinstance(value, str) and _SCIENTIFIC.fullmatch(value):
+            value = float(value)
+        if isinstance(value, bool) and hint is not bool:  # bool is an int, but not a number
+            raise self.fail(path, f"expected {_name(hint)}, got {_typed(value)}")
+        if hint is float and isinstance(value, int | float):
+            if not math.isfinite(value):
+                raise self.fail(path, f"expected a finite number, got {value}")
+            return float(value)
+        if not isinstance(value, hint):
+            raise self.fail(path, f"expected {_name(hint)}, got {_typed(value)}")
+        return value
+
+    def constraints(self, rules: Mapping[str, Any], value: Any, path: str) -> None:
+        choices = rules.get("choices")
+        if choices is not None and value not in choices:
+            raise self.fail(
+                path,
+                f"expected one of {', '.join(map(str, choices))}, got {_show(value)}"
+                f"{_did_you_mean(value, choices)}",
+            )
+        pattern = rules.get("pattern")
+        if pattern is not None and isinstance(value, str) and not re.fullmatch(pattern, value):
+            raise self.fail(path, f"expected a string matching {pattern}, got {_show(value)}")
+        if isinstance(value, str):
+            return
+        bounds = [(op, rules[op]) for op in _BOUNDS if rules.get(op) is not None]
+        if not all(_BOUNDS[op][0](value, bound) for op, bound in bounds):
+            kind = "an integer" if isinstance(value, int) else "a number"
+            allowed = " and ".join(f"{_BOUNDS[op][1]} {bound}" for op, bound in bounds)
+            raise self.fail(path, f"expected {kind} {allowed}, got {value}")
+
+
+@functools.cache
+def _hints(cls: type) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
+
+
+def _hint_of(default: Any) -> Any:
+    """The type an env `Params` field takes, judged from its default."""
+    if isinstance(default, tuple):
+        return tuple[tuple(_hint_of(d) for d in default)] if default else tuple[Any, ...]
+    return next((t for t in (bool, int, float, str) if isinstance(default, t)), Any)
+
+
+def _yaml_problem(e: yaml.YAMLError) -> str:
+    """'line N: malformed YAML: what (while doing what at line M)' from a PyYAML error."""
+    mark, context = getattr(e, "problem_mark", None), getattr(e, "context", None)
+    text = f"line {mark.line + 1}: " if mark else ""
+    text += f"malformed YAML: {getattr(e, 'problem', None) or e}"
+    if context:
+        at = getattr(e, "context_mark", None)
+        text += f" ({context}{f' at line {at.line + 1}' if at else ''})"
+    return text
+
+
+def _name(hint: Any) -> str:
+    return getattr(hint, "__name__", str(hint))
+
+
+def _join(path: str, key: str) -> str:
+    return f"{path}.{key}" if path else key
+
+
+def _brief_repr() -> reprlib.Repr:
+    """A repr that renders at most a few items per level and 3 levels: bounded work and length
+    even for a YAML alias bomb, whose expansion is exponential in the file's size."""
+    brief = reprlib.Repr()
+    brief.maxlevel, brief.maxlist, brief.maxdict, brief.maxtuple = 3, 4, 4, 4
+    brief.maxstring = brief.maxother = 40
+    return brief
+
+
+_BRIEF = _brief_repr()
+
+
+def _show(value: Any) -> str:
+    text = _BRIEF.repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _typed(value: Any) -> str:
+    if value is None:
+        return "null"
+    name = {dict: "mapping", list: "list"}.get(type(value), type(value).__name__)
+    return f"{name} {_show(value)}"
+
+
+def _did_you_mean(value: Any, valid: Iterable[Any]) -> str:
+    if not isinstance(value, str | int | float):  # str() of a nested value costs its full size
+        return ""
+    close = difflib.get_close_matches(str(value), [str(v) for v in valid], n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""

@@ -1,1 +1,0 @@
-"""Reinforcement-learning learners shared by the baselines and the hierarchical agent."""

@@ -1,0 +1,150 @@
+"""The `eval` stage: score a checkpoint's skillset by the §4 protocol (`secli.core.evaluate`)."""
+
+from __future__ import annotations
+
+import datetime
+import functools
+import json
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from secli.config import PipelineConfig
+from secli.core.evaluate import (
+    NO_INFORMATION_PER_DIM,
+    EvalSettings,
+    evaluate,
+    posterior_image,
+    sample_skillset,
+)
+from secli.errors import UserError
+from secli.run.failures import out_of_memory_named
+from secli.run.jsonl import read_records
+from secli.run.run_dir import CHECKPOINTS, EVALS, METRICS, load_skillset
+
+
+def eval_settings(cfg: PipelineConfig, env: Any, samples: int, repeats: int) -> EvalSettings:
+    """The protocol settings of a run: its `eval` section with `samples` and `repeats`."""
+    image = posterior_image(env, cfg.eval.posterior_net, cfg.eval.keypoint_maps)
+    return EvalSettings(samples=samples, repeats=repeats, image=image)
+
+
+def evaluate_run(
+    target: str | Path,
+    *,
+    step: int | None = None,
+    samples: int | None = None,
+    repeats: int | None = None,
+    seed: int = 0,
+    export: str | Path | None = None,
+    rep_skills: int = 64,
+    rep_rollouts: int = 32,
+    show: Callable[[dict[str, Any]], None] = lambda record: None,
+) -> dict[str, Any]:
+    """Evaluate a checkpoint by the §4 protocol; returns the result record (see `secli eval`).
+
+    `target` is a run directory (its latest checkpoint, or `step`) or a checkpoint folder
+    `RUN/checkpoints/<update>`.  `samples`/`repeats` default to the run's `eval` section.  The
+    record goes to `show` first, then is appended to `RUN/eval.jsonl` (the only write into the
+    run directory), so a write that fails loses no result; `export` writes an .npz of rollouts
+    (keys: see `secli eval --help`).
+    """
+    sk = load_skillset(target, step)
+    cfg, run_dir, step, compiled, hp = sk.cfg, sk.run_dir, sk.update, sk.compiled, sk.cfg.method
+    samples = cfg.eval.samples if samples is None else samples
+    repeats = cfg.eval.repeats if repeats is None else repeats
+    phi, policy_mean = sk.phi, sk.policy_mean
+    ckpt_dir = run_dir / CHECKPOINTS
+    k_eval, k_export = jax.random.split(jax.random.PRNGKey(seed))
+    settings = eval_settings(cfg, compiled.env, samples, repeats)
+    with out_of_memory_named(cfg, f"eval.samples={samples}"):
+        result = evaluate(
+            k_eval,
+            compiled.env,
+            compiled.env_params,
+            policy_mean,
+            phi,
+            hp.sigma0,
+            hp.skill_dim,
+            settings,
+        )
+    bound = [r for r in read_records(run_dir / METRICS) if r["update"] <= step and "mi_train" in r]
+    record = {
+        "name": cfg.name,
+        "env": cfg.env.id,
+        "method": cfg.method.id,
+        "update": step,
+        "mi_nats": result.mi_nats,
+        "mi_stderr": result.mi_stderr,
+        "mi_underlying_nats": result.mi_underlying_nats,
+        "mi_underlying_stderr": result.mi_underlying_stderr,
+        "posterior_net": "mlp" if settings.image is None else "keypoint",
+        "per_repeat": result.per_repeat,
+        "skills_approx": math.exp(result.mi_nats),
+        "phi": result.phi,
+        "skill_dim": hp.skill_dim,
+        "h_z_nats": result.h_z_nats,
+        "train_bound_nats": bound[-1]["mi_train"] if bound else None,
+        "train_bound_update": bound[-1]["update"] if bound else None,
+        "no_information_nats": NO_INFORMATION_PER_DIM * hp.skill_dim,
+        "samples": samples,
+        "repeats": repeats,
+        "seed": seed,
+        "checkpoint": str(ckpt_dir / str(step)),
+        "export": None,
+        "time": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+    }
+    if export is not None:
+        draw = functools.partial(
+            sample_skillset,
+            env=compiled.env,
+            env_params=compiled.env_params,
+            policy_mean=policy_mean,
+            phi=phi,
+            sigma0=hp.sigma0,
+            skill_dim=hp.skill_dim,
+        )
+        record["export"] = str(
+            _export(Path(export), draw, k_export, samples, rep_skills, rep_rollouts, record)
+        )
+    show(record)
+    with (run_dir / EVALS).open("a", encoding="utf-8") as out:
+        out.write(json.dumps(record) + "\n")
+    return record
+
+
+def _export(
+    path: Path,
+    draw: Callable[..., Any],
+    key: jax.Array,
+    samples: int,
+    rep_skills: int,
+    rep_rollouts: int,
+    record: dict[str, Any],
+) -> Path:
+    """Write i.i.d. rollouts and repeated rollouts of a few skills to an .npz; returns its path."""
+    if path.suffix != ".npz":
+        path = path.with_name(path.name + ".npz")
+    if not path.parent.is_dir():
+        raise UserError(f"--export-samples {path}: no such directory {path.parent}")
+    k_iid, k_u, k_rep = jax.random.split(key, 3)
+    iid = draw(k_iid, num=samples)
+    d = iid.z.shape[1]
+    u = jax.random.uniform(k_u, (rep_skills, d), jnp.float32, -1.0, 1.0)
+    rep = draw(k_rep, num=rep_skills * rep_rollouts, u=jnp.repeat(u, rep_rollouts, axis=0))
+    np.savez(
+        path,
+        z=np.asarray(iid.z),
+        obs_n=np.asarray(iid.obs_n),
+        state_n=np.asarray(iid.state_n),
+        rep_z=np.asarray(rep.z[::rep_rollouts]),
+        rep_state_n=np.asarray(rep.state_n).reshape(rep_skills, rep_rollouts, -1),
+        phi=np.float32(record["phi"]),
+        mi_nats=np.float32(record["mi_nats"]),
+    )
+    return path

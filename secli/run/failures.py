@@ -1,0 +1,60 @@
+"""What turns failures into a clean stop: SIGTERM as Ctrl-C, out-of-memory as one line."""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import signal
+import threading
+from collections.abc import Iterator
+from typing import Any
+
+from secli.config import PipelineConfig
+from secli.errors import UserError
+
+
+@contextlib.contextmanager
+def terminate_as_interrupt() -> Iterator[None]:
+    """SIGTERM (what schedulers and `kill` send) raises KeyboardInterrupt, so it saves and exits
+    like Ctrl-C; only the main thread can handle signals, elsewhere this does nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+@contextlib.contextmanager
+def out_of_memory_named(cfg: PipelineConfig, *extra: str) -> Iterator[None]:
+    """An out-of-memory error becomes one line naming the config's sizes (network widths, batch,
+    sample counts) and `extra` ones; a full disk, which tensorstore reports alike, says so."""
+    try:
+        yield
+    except Exception as e:
+        first = (str(e).strip().splitlines() or [""])[0][:160]
+        if not (isinstance(e, MemoryError) or first.startswith("RESOURCE_EXHAUSTED")):
+            raise
+        if "writing" in first.lower():  # tensorstore reports a full disk as RESOURCE_EXHAUSTED
+            raise UserError(
+                f"cannot write ({first}): free some disk space, then continue with --resume"
+            ) from None
+        sizes = [
+            f"method.{f.name}={_plain(getattr(cfg.method, f.name))}"
+            for f in dataclasses.fields(cfg.method)
+            if any(word in f.name for word in ("hidden", "batch", "samples", "maps"))
+        ]
+        raise UserError(
+            f"out of memory ({first or type(e).__name__}) with {', '.join([*sizes, *extra])}:"
+            " make them smaller"
+        ) from None
+
+
+def _plain(value: Any) -> str:
+    return f"[{', '.join(map(str, value))}]" if isinstance(value, tuple | list) else str(value)

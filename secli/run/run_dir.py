@@ -1,0 +1,113 @@
+"""A run directory's layout, and reading a run back: its config and its skillsets.
+
+config.yaml     the resolved config (`secli.config.dump_yaml`); `secli eval` needs nothing else
+metrics.jsonl   one JSON line per logged training update (see `secli.run.train`)
+checkpoints/    orbax checkpoints, one folder per saved update (see `secli.run.checkpoint`)
+eval.jsonl      one JSON line per evaluation (see `secli.run.evaluate`)
+damaged-checkpoints/   checkpoints that did not restore on --resume, set aside (rarely)
+figures/, hier/ what `secli visualize` and `secli hier-policy` write by default
+.secli.lock     while `train` runs: the host and PID that own the directory (`secli.run.run_lock`)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import jax
+
+from secli.config import PipelineConfig, load_pipeline
+from secli.errors import UserError
+from secli.run.checkpoint import Checkpoints
+from secli.run.compiled import Compiled, compile_method
+
+CONFIG, METRICS, EVALS, CHECKPOINTS = "config.yaml", "metrics.jsonl", "eval.jsonl", "checkpoints"
+# Everything a run's stages write into its directory by default: what --force replaces.
+DAMAGED = "damaged-checkpoints"  # checkpoints that did not restore on --resume, set aside
+RUN_OUTPUTS = (CONFIG, METRICS, CHECKPOINTS, EVALS, DAMAGED, "figures", "hier")
+RESUMABLE_SECTIONS = ("train", "eval", "visualize", "hier_policy", "stages")
+"""Config sections that do not change the training trajectory: they may change on --resume."""
+
+
+def default_run_dir(cfg: PipelineConfig) -> Path:
+    """`checkpoints/<name>`, relative to the working directory."""
+    return Path("checkpoints") / cfg.name
+
+
+def read_run_config(run_dir: Path) -> PipelineConfig:
+    """The config a run was trained with (its config.yaml), validated against today's schema."""
+    if not (run_dir / CONFIG).is_file():
+        raise no_config(run_dir)
+    return load_pipeline(run_dir / CONFIG)
+
+
+def no_config(run_dir: Path) -> UserError:
+    if (run_dir / CHECKPOINTS).is_dir():  # a run whose config.yaml was deleted: never --force
+        return UserError(
+            f"{run_dir}: its {CONFIG} is missing, so its {CHECKPOINTS}/ cannot be read; put back"
+            f" the config it was trained with (`secli validate PIPELINE [--set ...] --print >"
+            f" {run_dir / CONFIG}`) and try again"
+        )
+    return UserError(f"{run_dir}: not a run directory (no {CONFIG})")
+
+
+class Skillset(NamedTuple):
+    """The greedy skillset of one checkpoint, ready to roll out (see `load_skillset`)."""
+
+    cfg: PipelineConfig
+    run_dir: Path
+    update: int
+    compiled: Compiled
+    state: Any
+    phi: jax.Array  # scalar
+    pi: jax.Array  # [|π|]
+    policy_mean: Callable[[jax.Array, jax.Array], jax.Array]  # (obs [..., o], z [N, d]) -> actions
+
+
+def load_skillset(target: str | Path, step: int | None = None) -> Skillset:
+    """Restore the greedy skillset of a run directory (its latest checkpoint, or `step`) or of a
+    checkpoint folder `RUN/checkpoints/<update>`; `UserError` when there is none to restore."""
+    run_dir, step = _locate(Path(target), step)
+    cfg = read_run_config(run_dir)
+    ckpt_dir = run_dir / CHECKPOINTS
+    if not ckpt_dir.is_dir():
+        raise UserError(f"{run_dir}: no checkpoint ({ckpt_dir} is missing); train the run first")
+    compiled = compile_method(cfg.env, cfg.method)
+    abstract = jax.eval_shape(compiled.init, jax.random.PRNGKey(cfg.seed))
+    with Checkpoints(ckpt_dir) as ckpt:
+        step = ckpt.latest() if step is None else step
+        try:
+            state, _ = ckpt.restore(abstract, step)
+        except UserError as e:
+            good = ckpt.newest_good(abstract)
+            advice = (
+                "no checkpoint of this run restores"
+                if good is None
+                else (f"the newest checkpoint that restores is update {good}: pass --step {good}")
+            )
+            raise UserError(f"{e}; {advice}") from None
+    algo = compiled.algo
+    phi, pi = algo.greedy(state)
+
+    def policy_mean(obs: jax.Array, z: jax.Array) -> jax.Array:
+        return algo.policy_mean(pi, state.norm, obs, z[None])
+
+    return Skillset(cfg, run_dir, int(step), compiled, state, phi, pi, policy_mean)
+
+
+def _locate(target: Path, step: int | None) -> tuple[Path, int | None]:
+    """(run directory, step) of an eval target: a run directory or `RUN/checkpoints/<update>`."""
+    if not target.exists():
+        raise UserError(f"{target}: no such directory")
+    if (target / CONFIG).is_file():
+        return target, step
+    run_dir = target.parent.parent
+    if target.parent.name == CHECKPOINTS and target.name.isdigit() and (run_dir / CONFIG).is_file():
+        if step is not None and step != int(target.name):
+            raise UserError(f"{target} is the checkpoint of update {target.name}, not {step}")
+        return run_dir, int(target.name)
+    raise UserError(
+        f"{target}: neither a run directory (no {CONFIG}) nor a checkpoint folder"
+        f" RUN/{CHECKPOINTS}/<update>"
+    )
