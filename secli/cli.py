@@ -97,13 +97,17 @@ def envs() -> None:
     from rich.markup import escape
     from rich.table import Table
 
-    from secli.envs import env_class, list_envs
+    from secli.envs import env_class, list_envs, source_of
 
     table = Table(title="secli environments")
-    for column in ("id", "obs size", "actions", "underlying", "n", "stochastic"):
+    for column in ("id", "obs size", "actions", "underlying", "n", "stochastic", "from"):
         table.add_column(column, no_wrap=column == "id")
     for env_id in list_envs():
-        cls = env_class(env_id)  # class attributes only: an env whose extra is missing still lists
+        try:  # class attributes only: an env whose extra is missing still lists
+            cls = env_class(env_id)
+        except UserError as e:  # an advertised env that does not import: say so, list the rest
+            table.add_row(env_id, "", "", "", "", escape(f"cannot load: {e}"), source_of(env_id))
+            continue
         kind = "discrete" if cls.discrete_actions else "continuous"
         missing = [e for e in cls.extras if importlib.util.find_spec(e) is None]
         note = f" [needs: pip install -e '.[{','.join(missing)}]']" if missing else ""
@@ -114,6 +118,7 @@ def envs() -> None:
             str(cls.underlying_size),
             str(cls.Params().horizon),
             escape(cls.stochastic + note),
+            escape(source_of(env_id)),
         )
     Console().print(table)
 

@@ -21,6 +21,7 @@ from secli.config import load_pipeline
 from secli.core import posterior as post
 from secli.core.skillset import rollout, rollout_trajectory, sample_noise
 from secli.envs import env_class, make
+from secli.envs.qr import QR_JITTER
 from secli.errors import UserError
 from secli.run import visualize as vis
 from secli.run.train import train
@@ -124,10 +125,10 @@ def test_drawings_of_other_domains(env_id: str, tmp_path: Path) -> None:
         frames=np.ones((4, 6, 3)),
         phi=np.float32(0.0),
     )
-    params = dict(env.default_params._asdict())
+    layout = env.plot_layout(env.default_params)
     figures = {
-        "h_sn.png": vis._draw_h_sn(env_id, params, data, rng, "head"),
-        "h_sn_given_z.png": vis._draw_h_sn_given_z(env_id, params, data, rng, "head"),
+        "h_sn.png": vis._draw_h_sn(layout, data, rng, "head"),
+        "h_sn_given_z.png": vis._draw_h_sn_given_z(layout, data, rng, "head"),
         "h_z.png": vis._draw_h_z(data, "head"),
     }
     # What is plotted is the data: each body's (x, y) per skill-terminating state (QR: the 2x2
@@ -138,7 +139,7 @@ def test_drawings_of_other_domains(env_id: str, tmp_path: Path) -> None:
         bodies = [states[:, [1, 0]] + 1.0, states[:, [3, 2]] + 1.0]
     else:
         bodies = [states[:, :2], states[:, 2:4]]
-    jitter = vis.QR_JITTER + 1e-6 if env_id.startswith("qr") else 1e-6
+    jitter = QR_JITTER + 1e-6 if env_id.startswith("qr") else 1e-6
     plotted = _points(figures["h_sn.png"])
     assert len(plotted) == len(bodies)
     for got, want in zip(plotted, bodies, strict=True):

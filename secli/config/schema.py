@@ -55,6 +55,11 @@ class TrainConfig:
         " minutes (its wall_s, all sessions); 0: no time limit.",
         ge=0,
     )
+    tensorboard: bool = param(
+        False,
+        "Also write the logged metrics as TensorBoard events in RUN_DIR/tensorboard (extra"
+        " `tensorboard`); metrics.jsonl stays the record.",
+    )
     devices: int | str = param(
         1,
         "Devices to shard the per-coordinate work over: a count, or auto (all).",

@@ -43,7 +43,7 @@ _SCIENTIFIC = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")  # YAML 1.1 read
 
 def _cross_section_problems(cfg: PipelineConfig) -> Iterator[tuple[str, str]]:
     """(field, message) for each rule that ties sections together (imports the env's module)."""
-    from secli.core.tasks import resolve_task, tasks_of
+    from secli.core.tasks import known_tasks, resolve_task
     from secli.envs import env_class
 
     env = env_class(cfg.env.id)
@@ -53,6 +53,12 @@ def _cross_section_problems(cfg: PipelineConfig) -> Iterator[tuple[str, str]]:
                 "env.id",
                 f"{cfg.env.id} needs the optional {extra} extra: pip install -e '.[{extra}]'",
             )
+    if cfg.train.tensorboard and importlib.util.find_spec("tensorboardX") is None:
+        yield (
+            "train.tensorboard",
+            "needs the optional tensorboard extra: pip install -e '.[tensorboard]'"
+            " (or set train.tensorboard=false)",
+        )
     if env.image_shape is None:
         for path, value in (
             ("method.net", getattr(cfg.method, "net", "mlp")),
@@ -66,11 +72,8 @@ def _cross_section_problems(cfg: PipelineConfig) -> Iterator[tuple[str, str]]:
                 )
     yield from cfg.method.env_problems(env)
     if "hier_policy" in cfg.stages and resolve_task(cfg.env.id, cfg.hier_policy.task) is None:
-        known = ", ".join(tasks_of(cfg.env.id)) or "none yet"
-        yield (
-            "hier_policy.task",
-            f"no task {cfg.hier_policy.task!r} for env {cfg.env.id}; its tasks: {known}",
-        )
+        known = known_tasks(cfg.env.id)
+        yield "hier_policy.task", f"no task {cfg.hier_policy.task!r} for env {cfg.env.id}; {known}"
 
 
 def load_pipeline(path: str | Path, overrides: Iterable[str] = ()) -> PipelineConfig:
@@ -232,6 +235,11 @@ class _Validator:
     def env(self, data: dict, path: str) -> EnvConfig:
         from secli.envs import env_class, list_envs, param_defaults
 
+        if isinstance(data.get("id"), str) and ":" in data["id"]:  # module:Class or gymnax:NAME
+            try:
+                env_class(data["id"])
+            except UserError as e:
+                raise self.fail(_join(path, "id"), str(e)) from None
         env_id = self.registered_id(data, list_envs(), path)
         defaults = param_defaults(env_id)
         rules = getattr(env_class(env_id), "param_rules", {})

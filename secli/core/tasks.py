@@ -121,6 +121,14 @@ def tasks_of(env_id: str) -> list[str]:
     return [t.name for t in _TASKS if t.env_id == env_id]
 
 
+def known_tasks(env_id: str) -> str:
+    """What to say of `env_id`'s tasks when a name is not one of them."""
+    if tasks_of(env_id):
+        return f"its tasks: {', '.join(tasks_of(env_id))}"
+    domains = ", ".join(dict.fromkeys(t.env_id for t in _TASKS))
+    return f"secli has no downstream task for it (only for {domains}; secli.core.tasks)"
+
+
 def resolve_task(env_id: str, name: str) -> Task | None:
     """The task `name` (TASK, ENV:TASK, or `auto`: the domain's first task) of `env_id`."""
     choices = tasks_of(env_id)

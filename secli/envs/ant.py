@@ -25,7 +25,7 @@ from typing import Any, ClassVar, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from secli.envs.base import Env
+from secli.envs.base import Body, Env, PlotLayout
 
 
 class Ant(Env):
@@ -76,6 +76,13 @@ class Ant(Env):
     def underlying(self, state: Any) -> jax.Array:
         """The 29-dim observation: float32 [29] (torso x, y first)."""
         return state.obs
+
+    def plot_layout(self, params: Any) -> PlotLayout:
+        """The torso's (x, y): the paper's figure 16 asks whether a skill moves the torso or
+        only the legs."""
+        return PlotLayout(
+            (Body("torso", (0, 1)),), "torso x (m)", "torso y (m)", grid=0, equal_aspect=True
+        )
 
 
 def _strong(tree: Any) -> Any:

@@ -50,6 +50,33 @@ def paint(background: jax.Array, sprites: Sprites, sprite_shape: tuple[int, int]
     return image.reshape(-1)
 
 
+class Body(NamedTuple):
+    """One thing the figures scatter: underlying dimensions `dims` = (x, y) of a state, drawn at
+    (x, y) + `offset`, jittered by up to ±`jitter` so that discrete states that coincide show."""
+
+    label: str
+    dims: tuple[int, int]
+    marker: str = "o"
+    offset: float = 0.0
+    jitter: float = 0.0
+
+
+class PlotLayout(NamedTuple):
+    """How `secli visualize` draws an environment's underlying states: data only (no plotting
+    here).  `boxes` are outlines (x, y, width, height); `grid` > 0 draws light lines at the
+    integers 0..grid; `flip_y` makes y grow downwards (image rows)."""
+
+    bodies: tuple[Body, ...]
+    xlabel: str
+    ylabel: str
+    xlim: tuple[float, float] | None = None
+    ylim: tuple[float, float] | None = None
+    boxes: tuple[tuple[float, float, float, float], ...] = ()
+    grid: int = 0
+    flip_y: bool = False
+    equal_aspect: bool = False
+
+
 class Env:
     """Base class of a secli environment.
 
@@ -63,9 +90,9 @@ class Env:
     observation_size: ClassVar[int]
     action_size: ClassVar[int]
     underlying_size: ClassVar[int]
-    discrete_actions: ClassVar[bool]
-    stochastic: ClassVar[str]  # one line: what is random in this domain
-    description: ClassVar[str]
+    discrete_actions: ClassVar[bool] = False
+    stochastic: ClassVar[str] = ""  # one line: what is random in this domain
+    description: ClassVar[str] = ""
     extras: ClassVar[tuple[str, ...]] = ()  # optional extras (= importable packages) it needs
     # (H, W, C) when the observation is an image flattened row-major over [row, col, channel];
     # None for a flat vector.  Image networks (`method.net: keypoint`) need it.
@@ -73,6 +100,8 @@ class Env:
     # (h, w) of every sprite when the observation is declared in layers (see the module
     # docstring): then `background`, `sprites` and `transition` are implemented.
     sprite_shape: ClassVar[tuple[int, int] | None] = None
+    # Names of the underlying dimensions (figure axes); default "underlying[i]".
+    axis_names: ClassVar[tuple[str, ...] | None] = None
 
     def __init__(self, params: NamedTuple | None = None) -> None:
         self._params = params if params is not None else self.Params()
@@ -94,6 +123,15 @@ class Env:
         Single-field ranges live in the `param_rules` class attribute.
         """
         return iter(())
+
+    def plot_layout(self, params: Any) -> PlotLayout:
+        """How figures draw underlying states: by default one body, the first two underlying
+        dimensions (the first twice if there is one), axes named by `axis_names`."""
+        dims = (0, min(1, self.underlying_size - 1))
+        names = self.axis_names or tuple(f"underlying[{i}]" for i in range(self.underlying_size))
+        return PlotLayout(
+            bodies=(Body("state", dims),), xlabel=names[dims[0]], ylabel=names[dims[1]]
+        )
 
     def reset(self, key: jax.Array, params: Any = None) -> tuple[jax.Array, Any]:
         raise NotImplementedError

@@ -29,7 +29,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from secli.envs.base import Env
+from secli.envs.base import Body, Env, PlotLayout
 
 
 class FourRoomsNavState(NamedTuple):
@@ -68,6 +68,16 @@ def _goal_agent(u: jax.Array, p: Any) -> jax.Array:
     u's signs (u ≥ 0 -> +), uniform over the room when u is uniform on [-1, 1]²."""
     sign = jnp.where(u >= 0, 1.0, -1.0)
     return sign * (p.room_centre - p.room_half) + 2 * p.room_half * u
+
+
+def _rooms_layout(params: Any, bodies: tuple[Body, ...]) -> PlotLayout:
+    """The four rooms' walls around global (x, y) positions."""
+    c, h = float(params.room_centre), float(params.room_half)
+    rooms = tuple((sx * c - h, sy * c - h, 2 * h, 2 * h) for sx in (-1, 1) for sy in (-1, 1))
+    lim = (-(c + h + 1), c + h + 1)
+    return PlotLayout(
+        bodies, "x (units, global)", "y (units, global)", lim, lim, rooms, equal_aspect=True
+    )
 
 
 _COMMON_RULES: dict[str, dict] = {
@@ -129,6 +139,10 @@ class FourRoomsNav(Env):
     def underlying(self, state: FourRoomsNavState) -> jax.Array:
         """Global agent position (x, y): float32 [2]."""
         return state.centre + state.agent
+
+    def plot_layout(self, params: Params) -> PlotLayout:
+        """The agent in the four rooms."""
+        return _rooms_layout(params, (Body("agent", (0, 1)),))
 
     def reachable_goal(self, u: jax.Array, params: Params) -> jax.Array:
         """The reachable state g [..., 2] of unit skills u [..., 2] (GCRL's goals, appendix F):
@@ -208,6 +222,10 @@ class FourRoomsPnP(Env):
     def underlying(self, state: FourRoomsPnPState) -> jax.Array:
         """Global positions (x_agent, y_agent, x_object, y_object): float32 [4]."""
         return jnp.concatenate([state.centre + state.agent, state.centre + state.obj])
+
+    def plot_layout(self, params: Params) -> PlotLayout:
+        """Agent (circles) and object (triangles) in the four rooms."""
+        return _rooms_layout(params, (Body("agent", (0, 1)), Body("object", (2, 3), "^")))
 
     def reachable_goal(self, u: jax.Array, params: Params) -> jax.Array:
         """The reachable state g [..., 4] of unit skills u [..., 4]: the agent as in

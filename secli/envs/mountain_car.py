@@ -29,7 +29,7 @@ from typing import ClassVar, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from secli.envs.base import Env
+from secli.envs.base import Body, Env, PlotLayout
 
 MIN_POSITION = -1.2
 MAX_POSITION = 0.6
@@ -102,3 +102,14 @@ class MountainCar(Env):
     def underlying(self, state: MountainCarState) -> jax.Array:
         """(position, velocity): float32 [2]."""
         return jnp.stack([state.position, state.velocity])
+
+    def plot_layout(self, params: Params) -> PlotLayout:
+        """The car in (position, velocity), inside the state box."""
+        return PlotLayout(
+            (Body("car", (0, 1)),),
+            "position x (gym units, [-1.2, 0.6])",
+            "velocity v (per physics step)",
+            (-1.25, 0.65),
+            (-0.075, 0.075),
+            ((-1.2, -0.07, 1.8, 0.14),),
+        )

@@ -35,11 +35,32 @@ from typing import Any, ClassVar, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from secli.envs.base import Env, Sprites, paint
+from secli.envs.base import Body, Env, PlotLayout, Sprites, paint
 
 _AGENT_RGB = (0.0, 0.0, 0.0)
 _OBJECT_RGB = (1.0, 1.0, 0.0)
 _COLOUR_LOW = 0.7  # QR colour components are uniform in [_COLOUR_LOW, 1] (paper)
+
+QR_JITTER = (
+    0.3  # cells: QR states are integer cells, jittered in figures so that stacked points show
+)
+
+
+def _grid_layout(params: Any, bodies: tuple[Body, ...]) -> PlotLayout:
+    """The size x size grid; a body's (row, col) top-left cell drawn at its 2x2 centre."""
+    size = int(params.size)
+    lim = (-0.5, size + 0.5)
+    return PlotLayout(
+        bodies,
+        f"column (cells; 2x2 body centre, s_n jittered ±{QR_JITTER})",
+        "row (cells, down)",
+        lim,
+        lim,
+        ((0.0, 0.0, float(size), float(size)),),
+        grid=size,
+        flip_y=True,
+        equal_aspect=True,
+    )
 
 
 class QRNavState(NamedTuple):
@@ -154,6 +175,10 @@ class QRNav(Env):
         """Agent top-left cell (row, col): float32 [2]."""
         return state.agent.astype(jnp.float32)
 
+    def plot_layout(self, params: Any) -> PlotLayout:
+        """The agent on the grid."""
+        return _grid_layout(params, (Body("agent", (1, 0), "o", 1.0, QR_JITTER),))
+
     def _render(self, key: jax.Array | None, state: Any, p: Any) -> jax.Array:
         return paint(self.background(key, p), self.sprites(state, p), self.sprite_shape)
 
@@ -214,3 +239,8 @@ class QRPnP(QRNav):
     def underlying(self, state: QRPnPState) -> jax.Array:
         """Agent and object top-left cells (agent_row, agent_col, obj_row, obj_col): f32 [4]."""
         return jnp.concatenate([state.agent, state.obj]).astype(jnp.float32)
+
+    def plot_layout(self, params: Any) -> PlotLayout:
+        """Agent (circles) and object (triangles) on the grid."""
+        agent = Body("agent", (1, 0), "o", 1.0, QR_JITTER)
+        return _grid_layout(params, (agent, Body("object", (3, 2), "^", 1.0, QR_JITTER)))

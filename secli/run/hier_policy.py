@@ -26,7 +26,7 @@ import orbax.checkpoint as ocp
 
 from secli.core.hier import flat_agent_env, skill_agent_env
 from secli.core.ppo import PPO, DecisionEnv, PPOSettings
-from secli.core.tasks import resolve_task, tasks_of
+from secli.core.tasks import known_tasks, resolve_task
 from secli.errors import UserError
 from secli.run.run_dir import Skillset, load_skillset
 
@@ -51,8 +51,8 @@ def hier_policy_run(
     hp = cfg.hier_policy
     chosen = resolve_task(cfg.env.id, hp.task if task is None else task)
     if chosen is None:
-        known = ", ".join(tasks_of(cfg.env.id)) or "none yet"
-        raise UserError(f"--task {task or hp.task}: not a task of {cfg.env.id}; its tasks: {known}")
+        known = known_tasks(cfg.env.id)
+        raise UserError(f"--task {task or hp.task}: not a task of {cfg.env.id}; {known}")
     iterations = hp.iterations if iterations is None else iterations
     out = Path(out) if out is not None else sk.run_dir / "hier" / chosen.name
     if out.exists() and not out.is_dir():

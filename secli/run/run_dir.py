@@ -25,7 +25,7 @@ from secli.run.compiled import Compiled, compile_method
 CONFIG, METRICS, EVALS, CHECKPOINTS = "config.yaml", "metrics.jsonl", "eval.jsonl", "checkpoints"
 # Everything a run's stages write into its directory by default: what --force replaces.
 DAMAGED = "damaged-checkpoints"  # checkpoints that did not restore on --resume, set aside
-RUN_OUTPUTS = (CONFIG, METRICS, CHECKPOINTS, EVALS, DAMAGED, "figures", "hier")
+RUN_OUTPUTS = (CONFIG, METRICS, CHECKPOINTS, EVALS, DAMAGED, "figures", "hier", "tensorboard")
 RESUMABLE_SECTIONS = ("train", "eval", "visualize", "hier_policy", "stages")
 """Config sections that do not change the training trajectory: they may change on --resume."""
 

@@ -28,6 +28,7 @@ from secli.run.checkpoint import Checkpoints
 from secli.run.compiled import Compiled, compile_method, resolve_devices
 from secli.run.failures import out_of_memory_named, terminate_as_interrupt
 from secli.run.jsonl import read_records
+from secli.run.metrics_log import MetricsLog
 from secli.run.progress import TrainProgress
 from secli.run.run_dir import (
     CHECKPOINTS,
@@ -177,11 +178,11 @@ def _loop(
     t0 = time.perf_counter()
     last_done, last_t = start, t0
     carry = (state, start, {})  # replaced in ONE assignment, so Ctrl-C never splits it
-    metrics_file = (
-        (run_dir / METRICS).open("a") if distributed.is_primary() else contextlib.nullcontext()
+    log = MetricsLog(
+        run_dir, start, tensorboard=cfg.train.tensorboard, enabled=distributed.is_primary()
     )
     try:
-        with TrainProgress(console, total, start) as progress, metrics_file as out:
+        with TrainProgress(console, total, start) as progress, log:
             while carry[1] < total:
                 carry = _advance(compiled.update_at, base_key, carry)
                 state, done, metrics = carry
@@ -194,9 +195,7 @@ def _loop(
                     rate = (done - last_done) / max(now - last_t, 1e-9)
                     record = {"update": done, "wall_s": wall0 + now - t0, **values}
                     record["updates_per_s"] = rate
-                    if out is not None:
-                        out.write(json.dumps(record) + "\n")
-                        out.flush()
+                    log.write(record)
                     progress.log(record)
                     last_done, last_t = done, now
                     if budget_s < math.inf:  # checked after the host sync: the device is done

@@ -29,6 +29,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
 from secli.core.figures import ROLLOUTS, SKILLS, figure_sampler
+from secli.envs.base import PlotLayout
 from secli.errors import UserError
 from secli.run.checkpoint import Checkpoints
 from secli.run.compiled import Compiled
@@ -37,7 +38,7 @@ from secli.run.run_dir import CHECKPOINTS, EVALS, METRICS, Skillset, load_skills
 
 MIN_SKILLS = 16  # the posterior of h_z.png is fitted on the N rollouts
 COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
-QR_JITTER = 0.3  # cells: QR states are integer cells, jittered so that stacked points show
+_MARKERS = {"o": "circles", "^": "triangles", "s": "squares"}
 
 
 def visualize_run(
@@ -67,19 +68,18 @@ def visualize_run(
     suffix = "_untrained" if untrained else ""
     key = jax.random.PRNGKey(seed)
     data = _figure_data(key, sk, num)
-    env_id, params = sk.cfg.env.id, sk.cfg.env.params
+    env = sk.compiled.env
+    layout = env.plot_layout(sk.compiled.env_params)
     rng = np.random.default_rng(seed)
     head = f"{_run_line(sk)}\n{_update_line(sk)}"
     paths = [
-        _save(_draw_h_sn(env_id, params, data, rng, head), out / f"h_sn{suffix}.png"),
-        _save(
-            _draw_h_sn_given_z(env_id, params, data, rng, head), out / f"h_sn_given_z{suffix}.png"
-        ),
+        _save(_draw_h_sn(layout, data, rng, head), out / f"h_sn{suffix}.png"),
+        _save(_draw_h_sn_given_z(layout, data, rng, head), out / f"h_sn_given_z{suffix}.png"),
         _save(_draw_h_z(data, head), out / f"h_z{suffix}.png"),
     ]
-    if env_id.startswith("qr"):
-        size = int(params["size"])
-        paths.append(_save(_draw_rollout(data.frames, size, head), out / f"rollout{suffix}.png"))
+    if env.image_shape is not None:
+        figure = _draw_rollout(data.frames, env.image_shape, head)
+        paths.append(_save(figure, out / f"rollout{suffix}.png"))
     if untrained:
         return paths
     metrics = [r for r in read_records(sk.run_dir / METRICS) if "mi_train" in r and "phi" in r]
@@ -92,7 +92,7 @@ def visualize_run(
         sk0 = load_skillset(sk.run_dir, 0)
         before = _figure_data(key, sk0, num).state_n  # the same skills u: common random numbers
         lines = (_run_line(sk), _update_line(sk0), _update_line(sk))
-        fig = _draw_before_after(env_id, params, before, data.state_n, rng, lines)
+        fig = _draw_before_after(layout, before, data.state_n, rng, lines)
         paths.append(_save(fig, out / "before_after.png"))
     return paths
 
@@ -153,62 +153,46 @@ def _save(fig: Figure, path: Path) -> Path:
 
 # ------------------------------------------------------------------------------------ drawing
 def _bodies(
-    env_id: str, states: np.ndarray, rng: np.random.Generator | None
+    layout: PlotLayout, states: np.ndarray, rng: np.random.Generator | None
 ) -> list[tuple[str, str, np.ndarray]]:
-    """Underlying states [N, U] -> (label, marker, plot points [N, 2]) per body of the domain.
-
-    QR: (row, col) top-left cells -> (col + 1, row + 1), the 2x2 body's centre, jittered by up
-    to `QR_JITTER` cells with `rng` (none if None).
-    """
-    if env_id == "mountain_car":
-        return [("car", "o", states[:, :2])]
-    if env_id == "ant":  # the paper's figure 16: does a skill move the torso or only the legs?
-        return [("torso", "o", states[:, :2])]
-    if env_id.startswith("qr"):
-        pts = [states[:, i : i + 2][:, ::-1] + 1.0 for i in range(0, states.shape[1], 2)]
-        if rng is not None:
-            pts = [p + rng.uniform(-QR_JITTER, QR_JITTER, p.shape) for p in pts]
-    else:
-        pts = [states[:, i : i + 2] for i in range(0, states.shape[1], 2)]
-    return list(zip(("agent", "object"), ("o", "^"), pts, strict=False))
+    """Underlying states [N, U] -> (label, marker, plot points [N, 2]) per body of the layout,
+    jittered by up to each body's `jitter` with `rng` (none if None)."""
+    bodies = []
+    for body in layout.bodies:
+        pts = states[:, list(body.dims)] + body.offset
+        if rng is not None and body.jitter:
+            pts = pts + rng.uniform(-body.jitter, body.jitter, pts.shape)
+        bodies.append((body.label, body.marker, pts))
+    return bodies
 
 
-def _frame(ax: Axes, env_id: str, params: dict[str, Any]) -> None:
-    """Draw the domain's walls (four rooms), grid (QR) or state box (mountain car); label axes."""
-    if env_id == "ant":
-        ax.set(xlabel="torso x (m)", ylabel="torso y (m)", aspect="equal")
+def _frame(ax: Axes, layout: PlotLayout) -> None:
+    """Draw the layout's outlines and grid (or a light default grid); label and bound the axes."""
+    for i in range(layout.grid + 1 if layout.grid else 0):
+        ax.axhline(i, color="0.9", lw=0.5, zorder=0)
+        ax.axvline(i, color="0.9", lw=0.5, zorder=0)
+    for x, y, width, height in layout.boxes:
+        ax.add_patch(Rectangle((x, y), width, height, fill=False, color="k", lw=1.5))
+    if not layout.grid and not layout.boxes:
         ax.grid(alpha=0.3)
-    elif env_id == "mountain_car":
-        ax.add_patch(Rectangle((-1.2, -0.07), 1.8, 0.14, fill=False, color="k", lw=1))
-        ax.set(xlim=(-1.25, 0.65), ylim=(-0.075, 0.075))
-        ax.set(xlabel="position x (gym units, [-1.2, 0.6])", ylabel="velocity v (per physics step)")
-    elif env_id.startswith("qr"):
-        size = int(params["size"])
-        for i in range(size + 1):
-            ax.axhline(i, color="0.9", lw=0.5, zorder=0)
-            ax.axvline(i, color="0.9", lw=0.5, zorder=0)
-        ax.add_patch(Rectangle((0, 0), size, size, fill=False, color="k", lw=1.5))
-        ax.set(xlim=(-0.5, size + 0.5), ylim=(size + 0.5, -0.5), aspect="equal")
-        jitter = f"2x2 body centre, s_n jittered ±{QR_JITTER}"
-        ax.set(xlabel=f"column (cells; {jitter})", ylabel="row (cells, down)")
-    else:
-        c, h = float(params["room_centre"]), float(params["room_half"])
-        for sx in (-1, 1):
-            for sy in (-1, 1):
-                corner = (sx * c - h, sy * c - h)
-                ax.add_patch(Rectangle(corner, 2 * h, 2 * h, fill=False, color="k", lw=1.5))
-        lim = c + h + 1
-        ax.set(xlim=(-lim, lim), ylim=(-lim, lim), aspect="equal")
-        ax.set(xlabel="x (units, global)", ylabel="y (units, global)")
+    ax.set(xlabel=layout.xlabel, ylabel=layout.ylabel)
+    if layout.xlim is not None:
+        ax.set_xlim(layout.xlim)
+    if layout.ylim is not None:
+        ax.set_ylim(layout.ylim[::-1] if layout.flip_y else layout.ylim)
+    elif layout.flip_y:
+        ax.invert_yaxis()
+    if layout.equal_aspect:
+        ax.set_aspect("equal")
 
 
 def _scatter_states(
-    ax: Axes, env_id: str, params: dict, states: np.ndarray, rng: np.random.Generator
+    ax: Axes, layout: PlotLayout, states: np.ndarray, rng: np.random.Generator
 ) -> None:
     """h_sn's scatter: the bodies of N skill-terminating states [N, U] in one colour each."""
-    _frame(ax, env_id, params)
+    _frame(ax, layout)
     for (label, marker, pts), colour in zip(
-        _bodies(env_id, states, rng), ("tab:blue", "tab:red"), strict=False
+        _bodies(layout, states, rng), ("tab:blue", "tab:red"), strict=False
     ):
         ax.scatter(
             pts[:, 0], pts[:, 1], s=8, marker=marker, color=colour, alpha=0.5, lw=0, label=label
@@ -223,31 +207,30 @@ def _figure(head: str) -> tuple[Figure, Axes]:
     return fig, fig.add_subplot()
 
 
-def _draw_h_sn(
-    env_id: str, params: dict, data: _Data, rng: np.random.Generator, head: str
-) -> Figure:
+def _draw_h_sn(layout: PlotLayout, data: _Data, rng: np.random.Generator, head: str) -> Figure:
     fig, ax = _figure(head)
-    _scatter_states(ax, env_id, params, data.state_n, rng)
+    _scatter_states(ax, layout, data.state_n, rng)
     ax.set_title(f"H(S_n): skill-terminating states of {len(data.state_n)} skills")
     return fig
 
 
 def _draw_h_sn_given_z(
-    env_id: str, params: dict, data: _Data, rng: np.random.Generator, head: str
+    layout: PlotLayout, data: _Data, rng: np.random.Generator, head: str
 ) -> Figure:
     fig, ax = _figure(head)
-    _frame(ax, env_id, params)
+    _frame(ax, layout)
     for i, (states, colour) in enumerate(zip(data.rep_state_n, COLOURS, strict=True)):
-        for j, (_, marker, pts) in enumerate(_bodies(env_id, states, rng)):
+        for j, (_, marker, pts) in enumerate(_bodies(layout, states, rng)):
             label = f"skill {i + 1}" if j == 0 else None
             ax.scatter(
                 pts[:, 0], pts[:, 1], s=25, marker=marker, color=colour, alpha=0.7, label=label
             )
-    start = _bodies(env_id, data.start[None], None)
+    start = _bodies(layout, data.start[None], None)
     for body, marker, pts in start:
         ax.scatter(pts[:, 0], pts[:, 1], s=90, marker=marker, color="k", label=f"start ({body})")
     ax.legend(loc="upper right", fontsize=8)
-    marks = " (circles: agent, triangles: object)" if len(start) == 2 else ""
+    marks = ", ".join(f"{_MARKERS.get(m, m)}: {label}" for label, m, _ in start)
+    marks = f" ({marks})" if len(start) > 1 else ""
     ax.set_title(f"H(S_n|Z): {ROLLOUTS} rollouts of each of {SKILLS} skills{marks}", fontsize=10)
     return fig
 
@@ -278,18 +261,22 @@ def _two_dims(z: np.ndarray) -> np.ndarray:
     return z[..., :2] if z.shape[-1] > 1 else np.concatenate([z, np.zeros_like(z)], axis=-1)
 
 
-def _draw_rollout(frames: np.ndarray, size: int, head: str) -> Figure:
-    """frames [4, n + 1, 3·size²] (row-major [row, col, channel], values in [0, 1])."""
+def _draw_rollout(frames: np.ndarray, shape: tuple[int, int, int], head: str) -> Figure:
+    """frames [4, n + 1, H·W·C] (row-major [row, col, channel], values in [0, 1])."""
     rows, cols = frames.shape[:2]
+    height, width, channels = shape
     fig = Figure(figsize=(1.6 * cols, 1.8 * rows), layout="constrained")
     fig.suptitle(
-        f"{head}\nobservations ({size}x{size} RGB) along {rows} skills, one row each", fontsize=9
+        f"{head}\nobservations ({height}x{width}x{channels}) along {rows} skills, one row each",
+        fontsize=9,
     )
     axes = fig.subplots(rows, cols, squeeze=False)
     for i in range(rows):
         for t in range(cols):
             ax = axes[i, t]
-            ax.imshow(frames[i, t].reshape(size, size, 3), interpolation="nearest", vmin=0, vmax=1)
+            image = frames[i, t].reshape(shape).squeeze(-1) if channels == 1 else None
+            image = frames[i, t].reshape(shape) if image is None else image
+            ax.imshow(image, interpolation="nearest", vmin=0, vmax=1, cmap="gray")
             ax.set(xticks=[], yticks=[])
             for spine in ax.spines.values():
                 spine.set(color=COLOURS[i % len(COLOURS)], lw=2)
@@ -327,8 +314,7 @@ def _draw_curve(metrics: list[dict], evals: dict[int, dict], head: str) -> Figur
 
 
 def _draw_before_after(
-    env_id: str,
-    params: dict,
+    layout: PlotLayout,
     before: np.ndarray,
     after: np.ndarray,
     rng: np.random.Generator,
@@ -341,6 +327,6 @@ def _draw_before_after(
     fig.suptitle(f"{lines[0]}\nH(S_n) before and after training: {len(before)} skills each")
     left, right = fig.subplots(1, 2, sharex=True, sharey=True)
     for ax, states, text in ((left, before, lines[1]), (right, after, lines[2])):
-        _scatter_states(ax, env_id, params, states, rng)
+        _scatter_states(ax, layout, states, rng)
         ax.set_title(text, fontsize=10)
     return fig
