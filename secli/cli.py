@@ -327,9 +327,9 @@ def hier_policy(
     task: Annotated[
         str | None,
         typer.Option(
-            help=r"Downstream task, TASK or ENV:TASK \[default: the run's hier_policy.task]:"
-            " four_rooms_nav:reach_offset, four_rooms_pnp:place_object, qr_nav:reach_cell,"
-            " mountain_car:reach_flag.",
+            help=r"Downstream task, TASK or ENV:TASK \[default: the run's hier_policy.task];"
+            " a name that is not one of the run's domain's tasks is refused with their list"
+            " (secli.core.tasks).",
             show_default=False,
         ),
     ] = None,

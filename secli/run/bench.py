@@ -68,14 +68,14 @@ def time_update(cfg: PipelineConfig, devices: int, repeats: int) -> dict[str, An
     state = compiled.init(jax.random.PRNGKey(0))
     key = jax.random.PRNGKey(1)
     t = time.perf_counter()
-    compiled = compiled.update_at.lower(state, key, 0).compile()
+    update = compiled.update_at.lower(state, key, 0).compile()
     compile_s = time.perf_counter() - t
-    state, _ = compiled(state, key, 0)
+    state, _ = update(state, key, 0)
     jax.block_until_ready(state)
     times = []
     for i in range(repeats):
         t = time.perf_counter()
-        state, _ = compiled(state, key, i + 1)
+        state, _ = update(state, key, i + 1)
         jax.block_until_ready(state)
         times.append(time.perf_counter() - t)
     sec = statistics.median(times)
