@@ -60,7 +60,8 @@ class DriftArena(Env):
 
     def step(
         self, key: jax.Array, state: PuckState, action: jax.Array, params: Params | None = None
-    ):
+    ) -> tuple[jax.Array, PuckState, jax.Array, jax.Array, dict]:
+        """Push by the force action float32 [2], add a gust, stop at the walls."""
         p = self.default_params if params is None else params
         force = jnp.clip(jnp.asarray(action, jnp.float32), -1.0, 1.0)
         gust = p.wind * jax.random.normal(key, (2,), jnp.float32)

@@ -449,7 +449,7 @@ def _on_interrupt(
     try:
         yield
     except Interrupted as e:
-        saved = "checkpoint saved" if e.saved else "state non-finite, NOT saved"
+        saved = "checkpoint saved" if e.saved else e.why_not
         typer.echo(f"interrupted at update {e.update}; {saved}; resume with: {again}", err=True)
         raise typer.Exit(130) from None
     except KeyboardInterrupt:

@@ -23,7 +23,7 @@ def _secli() -> list[str]:
 
 
 def test_envs_lists_every_env(runner) -> None:
-    result = runner.invoke(app, ["envs"])
+    result = runner.invoke(app, ["envs"], env={"COLUMNS": "200"})  # a row per env, unwrapped
     assert result.exit_code == 0, result.output
     assert all(env_id in result.stdout for env_id in list_envs())
     assert "continuous" in result.stdout and "discrete" in result.stdout

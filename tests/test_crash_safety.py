@@ -125,6 +125,35 @@ def test_a_signal_saves_a_checkpoint_and_prints_the_resume_command(
     assert not (run_dir / ".secli.lock").exists()
 
 
+@pytest.mark.parametrize("times", [1, 2])
+def test_ctrl_c_while_orbax_writes_prints_one_line_and_keeps_the_checkpoint(
+    smoke_cli, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, times: int
+) -> None:
+    """Ctrl-C arriving just after orbax started an asynchronous write (update 10), once or again
+    while secli saves: no traceback or library log line, the write completes, and --resume
+    continues from it."""
+    real, interrupts = Checkpoints.save, []
+
+    def save_then_interrupt(self, update, state, meta):
+        real(self, update, state, meta)
+        if update == 10 and len(interrupts) < times:
+            interrupts.append(update)
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(Checkpoints, "save", save_then_interrupt)
+    run_dir = tmp_path / "run"
+    result = smoke_cli(run_dir)
+    assert result.exit_code == 130, result.output
+    [line] = result.stderr.splitlines()
+    said = "checkpoint saved" if times == 1 else "interrupted again while saving it"
+    assert line.startswith(f"interrupted at update 10; {said}") and "resume with: " in line, line
+    monkeypatch.setattr(Checkpoints, "save", real)
+    assert 10 in Checkpoints(run_dir / "checkpoints").steps()
+    result = smoke_cli(run_dir, "--resume")
+    assert result.exit_code == 0, result.output
+    assert "updates 10 -> 20" in result.stdout
+
+
 @pytest.mark.slow
 def test_sigkill_while_a_checkpoint_is_written_then_resume(
     smoke_cli, smoke_pipeline, tmp_path: Path

@@ -8,7 +8,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any
 
-TENSORBOARD = "tensorboard"  # the event files' folder in the run directory
+from secli.run.run_dir import METRICS, TENSORBOARD
 
 
 class MetricsLog:
@@ -19,7 +19,7 @@ class MetricsLog:
     """
 
     def __init__(self, run_dir: Path, start: int, *, tensorboard: bool, enabled: bool) -> None:
-        self.path, self.start = run_dir / "metrics.jsonl", start
+        self.path, self.start = run_dir / METRICS, start
         self.tensorboard_dir = run_dir / TENSORBOARD if tensorboard and enabled else None
         self.enabled = enabled
         self._file: Any = None

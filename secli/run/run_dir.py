@@ -1,12 +1,13 @@
 """A run directory's layout, and reading a run back: its config and its skillsets.
 
-config.yaml     the resolved config (`secli.config.dump_yaml`); `secli eval` needs nothing else
+config.yaml     the resolved config (`secli.config.dump_yaml`); `secli eval` needs only it
 metrics.jsonl   one JSON line per logged training update (see `secli.run.train`)
-checkpoints/    orbax checkpoints, one folder per saved update (see `secli.run.checkpoint`)
+checkpoints/    orbax checkpoints, one folder per saved update (`secli.run.checkpoint`)
 eval.jsonl      one JSON line per evaluation (see `secli.run.evaluate`)
-damaged-checkpoints/   checkpoints that did not restore on --resume, set aside (rarely)
+tensorboard/    the metrics as TensorBoard events, with `train.tensorboard: true`
 figures/, hier/ what `secli visualize` and `secli hier-policy` write by default
-.secli.lock     while `train` runs: the host and PID that own the directory (`secli.run.run_lock`)
+damaged-checkpoints/   checkpoints that did not restore on --resume, set aside (rarely)
+.secli.lock     while `train` runs: the host and PID that own it (`secli.run.run_lock`)
 """
 
 from __future__ import annotations
@@ -25,7 +26,8 @@ from secli.run.compiled import Compiled, compile_method
 CONFIG, METRICS, EVALS, CHECKPOINTS = "config.yaml", "metrics.jsonl", "eval.jsonl", "checkpoints"
 # Everything a run's stages write into its directory by default: what --force replaces.
 DAMAGED = "damaged-checkpoints"  # checkpoints that did not restore on --resume, set aside
-RUN_OUTPUTS = (CONFIG, METRICS, CHECKPOINTS, EVALS, DAMAGED, "figures", "hier", "tensorboard")
+TENSORBOARD = "tensorboard"
+RUN_OUTPUTS = (CONFIG, METRICS, CHECKPOINTS, EVALS, DAMAGED, "figures", "hier", TENSORBOARD)
 RESUMABLE_SECTIONS = ("train", "eval", "visualize", "hier_policy", "stages")
 """Config sections that do not change the training trajectory: they may change on --resume."""
 
@@ -43,6 +45,7 @@ def read_run_config(run_dir: Path) -> PipelineConfig:
 
 
 def no_config(run_dir: Path) -> UserError:
+    """The error for a `run_dir` without config.yaml, with advice that never points at --force."""
     if (run_dir / CHECKPOINTS).is_dir():  # a run whose config.yaml was deleted: never --force
         return UserError(
             f"{run_dir}: its {CONFIG} is missing, so its {CHECKPOINTS}/ cannot be read; put back"

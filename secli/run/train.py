@@ -44,11 +44,12 @@ from secli.run.run_lock import run_lock
 
 
 class Interrupted(Exception):
-    """Training was stopped by Ctrl-C at `update`; `saved` tells whether a checkpoint was saved."""
+    """Training was stopped by Ctrl-C (or SIGTERM) at `update`; `saved` tells whether its
+    checkpoint was saved, and `why_not` why it was not."""
 
-    def __init__(self, update: int, run_dir: Path, saved: bool) -> None:
+    def __init__(self, update: int, run_dir: Path, saved: bool, why_not: str = "") -> None:
         super().__init__(f"interrupted at update {update}")
-        self.update, self.run_dir, self.saved = update, run_dir, saved
+        self.update, self.run_dir, self.saved, self.why_not = update, run_dir, saved, why_not
 
 
 class TrainResult(NamedTuple):
@@ -208,12 +209,16 @@ def _loop(
                     break
     except KeyboardInterrupt:
         state, done, _ = carry
-        ckpt.wait()
-        saved = bool(compiled.finite(state))
-        if saved:
+        try:
+            ckpt.wait()  # a write in flight completes first
+            if not bool(compiled.finite(state)):
+                raise Interrupted(done, run_dir, False, "state non-finite, NOT saved") from None
             ckpt.save(done, state, _meta(done, base_key, wall0 + time.perf_counter() - t0))
             ckpt.wait()
-        raise Interrupted(done, run_dir, saved) from None
+        except KeyboardInterrupt:  # a second Ctrl-C while saving: what is on disk is unknown
+            why = "interrupted again while saving it: resume continues from the newest good one"
+            raise Interrupted(done, run_dir, False, why) from None
+        raise Interrupted(done, run_dir, True) from None
     return carry[1], wall0 + time.perf_counter() - t0
 
 
