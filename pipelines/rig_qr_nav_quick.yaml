@@ -22,7 +22,8 @@ method:
   policy_init_scale: 3.0        # initial policy, as the Skillset Empowerment pipeline
   sigma0: 0.1                   # fixed action noise std (PPO does not learn it)
   goal_std: 0.2                 # sigma_g of the latent goal posterior (prior N(0, 1) per dim)
-  vae_hidden: [64]              # VAE encoder/decoder hidden widths
+  vae_hidden: [64]              # VAE encoder/decoder hidden widths; with net: keypoint the encoder
+                                # reads keypoints (posterior_keypoint_maps = 8), as the posteriors
   vae_samples: 20000            # reachable observations in the VAE dataset
   vae_steps: 5000               # VAE Adam steps at init (batch 256)
   batch: 64                     # skills per update (PPO's parallel episodes)

@@ -123,11 +123,14 @@ def test_policy_skill_gain_scales_only_the_condition_rows() -> None:
 
 
 @pytest.mark.slow
-def test_rig_encoder_carries_the_agents_cell() -> None:
+@pytest.mark.parametrize("net", ["keypoint", "mlp"])
+def test_rig_encoder_carries_the_agents_cell(net: str) -> None:
     """A linear probe from the VAE's latent means to the agent's cell, on held-out reachable
-    observations: R² ≥ 0.15 and clearly above the untrained encoder's (measured 0.19 against
-    0.10 here; 0.46 with the shipped VAE sizes); an encoder that ignores its input reads 0."""
-    cfg = load_pipeline(RIG, ["method.vae_samples=2048", "method.vae_steps=800"])
+    observations: R² ≥ 0.15 and clearly above the untrained encoder's (the MLP encoder measured
+    0.19 against 0.10 here; 0.46 with the shipped VAE sizes); an encoder that ignores its input
+    reads 0.  `keypoint`: the shipped encoder, the posteriors' keypoint network."""
+    overrides = ["method.vae_samples=2048", "method.vae_steps=800", f"method.net={net}"]
+    cfg = load_pipeline(RIG, overrides)
     env = cfg.env.make()
     algo = make_algorithm(env, env.default_params, cfg.method)
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from secli.algos.ppo_skills import PPOSkills, SkillsState
 from secli.core.gaussian import HALF_LOG_2PI
-from secli.core.skillset import Normalizer
+from secli.core.skillset import Normalizer, image_posterior
 from secli.core.vae import VAE, train_vae
 
 _EDGE = 1e-6  # keeps the probit finite at u = ±1
@@ -42,7 +42,8 @@ class RIG(PPOSkills):
             raise ValueError(f"rig needs reachable observations, which {env.id} does not provide")
         self.condition_size = hp.skill_dim
         super().__init__(env, env_params, hp)
-        self.vae = VAE(env.observation_size, hp.skill_dim, hp.vae_hidden, hp.vae_obs_std)
+        image = image_posterior(env, hp)  # net: keypoint -> the posteriors' keypoint encoder
+        self.vae = VAE(env.observation_size, hp.skill_dim, hp.vae_hidden, hp.vae_obs_std, image)
 
     def condition(self, norm: Normalizer, z: jax.Array) -> jax.Array:
         return latent_goal(z)

@@ -1,8 +1,10 @@
 """A Gaussian VAE over observations (Kingma & Welling, 2014), RIG's representation (appendix F).
 
-Encoder MLP x -> (mean, log-variance) of q(z|x) [d each], decoder MLP z -> sigmoid image means
-with a fixed Gaussian pixel std `obs_std`; prior N(0, I).  Trained by minibatch Adam on the
-negative ELBO per observation (nats).  Pure functions of flat parameter vectors; no I/O.
+Encoder x -> (mean, log-variance) of q(z|x) [d each]: an MLP over the pixels, or with `image` a
+keypoint network (1x1 convolution, spatial soft-argmax, MLP: a spatial autoencoder's encoder,
+Finn et al. 2016), the networks Skillset Empowerment's posteriors use; decoder MLP z -> sigmoid
+image means with a fixed Gaussian pixel std `obs_std`; prior N(0, I).  Trained by minibatch Adam
+on the negative ELBO per observation (nats).  Pure functions of flat parameter vectors; no I/O.
 """
 
 from __future__ import annotations
@@ -15,20 +17,25 @@ import numpy as np
 import optax
 
 from secli.core.gaussian import diagonal_log_density
-from secli.core.nets import MLPSpec, init_mlp, mlp_apply
+from secli.core.nets import MLPSpec, Net, init_mlp, keypoint_spec, mlp_apply
 
 
 class VAE(NamedTuple):
-    """Static shapes: observations [obs_size], latents [latent_dim], hidden widths."""
+    """Static shapes: observations [obs_size], latents [latent_dim], hidden widths; `image` =
+    (image_shape, maps, sharpness) gives the encoder keypoints (None: an MLP over the pixels)."""
 
     obs_size: int
     latent_dim: int
     hidden: tuple[int, ...]
     obs_std: float
+    image: tuple[tuple[int, int, int], int, float] | None = None
 
     @property
-    def encoder(self) -> MLPSpec:
-        return MLPSpec((self.obs_size, *self.hidden, 2 * self.latent_dim), "relu")
+    def encoder(self) -> Net:
+        if self.image is None:
+            return MLPSpec((self.obs_size, *self.hidden, 2 * self.latent_dim), "relu")
+        shape, maps, sharpness = self.image
+        return keypoint_spec(shape, maps, 0, self.hidden, 2 * self.latent_dim, "relu", sharpness)
 
     @property
     def decoder(self) -> MLPSpec:
@@ -37,11 +44,11 @@ class VAE(NamedTuple):
     def init(self, key: jax.Array) -> tuple[jax.Array, jax.Array]:
         """(encoder params, decoder params)."""
         k_e, k_d = jax.random.split(key)
-        return init_mlp(k_e, self.encoder, out_scale=0.1), init_mlp(k_d, self.decoder)
+        return self.encoder.init(k_e, out_scale=0.1), init_mlp(k_d, self.decoder)
 
     def encode(self, params, x: jax.Array) -> tuple[jax.Array, jax.Array]:
         """q(z|x): mean and log-variance [..., d] for observations x [..., obs_size]."""
-        out = mlp_apply(self.encoder, params[0], x)
+        out = self.encoder.apply(params[0], x)
         return out[..., : self.latent_dim], jnp.clip(out[..., self.latent_dim :], -10.0, 4.0)
 
     def decode(self, params, z: jax.Array) -> jax.Array:
