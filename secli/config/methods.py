@@ -199,6 +199,8 @@ class GCRLConfig(_PPOSkillsConfig):
     needs = {"reachable_goal": "a reachable-goal map"}
     elsewhere = "the paper uses RIG, method.id: rig, on QR"
 
+    goal_std: float = param(0.5, "Std sigma_g of the fixed posterior N(g; s_n, sigma_g^2).", gt=0)
+
     def env_problems(self, env: Any) -> Iterator[tuple[str, str]]:
         """Also: a skill is a goal state, so skill_dim is the env's underlying_size."""
         yield from super().env_problems(env)
@@ -208,8 +210,6 @@ class GCRLConfig(_PPOSkillsConfig):
                 f"gcrl's skills are goal states of {env.id}: skill_dim must be"
                 f" {env.underlying_size}",
             )
-
-    goal_std: float = param(0.5, "Std sigma_g of the fixed posterior N(g; s_n, sigma_g^2).", gt=0)
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
