@@ -1,7 +1,12 @@
-"""Fixtures shared by the test modules: the smoke pipeline, a CLI runner, a smoke run."""
+"""Fixtures shared by the test modules: the smoke pipeline, a CLI runner, a smoke run; and one
+XLA compilation cache for the whole session."""
 
 from __future__ import annotations
 
+import atexit
+import os
+import shutil
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -11,6 +16,15 @@ from typer.testing import CliRunner, Result
 from secli.cli import app
 
 _SMOKE = Path(__file__).parents[1] / "pipelines" / "four_rooms_nav_smoke.yaml"
+
+# Many tests compile the same update again: in a subprocess (signals, multi-host, devices) or after
+# `compile_method`'s cache evicted it.  A persistent cache, fresh for this session and inherited by
+# subprocesses (set before JAX is imported), reads such a compile back: about half the CPU time
+# of tests/test_crash_safety.py.  Compiled code is the same either way.
+_XLA_CACHE = tempfile.mkdtemp(prefix="secli-tests-xla-")
+atexit.register(shutil.rmtree, _XLA_CACHE, ignore_errors=True)
+os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", _XLA_CACHE)
+os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0")
 
 
 @pytest.fixture(scope="session")
