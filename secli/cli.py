@@ -89,7 +89,8 @@ def command(fn: Callable[..., Any] | None = None, *, name: str | None = None) ->
 
 @command
 def envs() -> None:
-    """List the environments: sizes, action type, default skill horizon n, and what is random.
+    """List the environments: sizes, action type, default skill horizon n, what is random, and
+    where each comes from (built-in, registered, an installed entry point).
 
     Example: secli envs
     """
