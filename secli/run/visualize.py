@@ -274,8 +274,8 @@ def _draw_rollout(frames: np.ndarray, shape: tuple[int, int, int], head: str) ->
     for i in range(rows):
         for t in range(cols):
             ax = axes[i, t]
-            image = frames[i, t].reshape(shape).squeeze(-1) if channels == 1 else None
-            image = frames[i, t].reshape(shape) if image is None else image
+            image = frames[i, t].reshape(shape)
+            image = image[..., 0] if channels == 1 else image  # grey: imshow takes [H, W]
             ax.imshow(image, interpolation="nearest", vmin=0, vmax=1, cmap="gray")
             ax.set(xticks=[], yticks=[])
             for spine in ax.spines.values():
