@@ -50,7 +50,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=11)
     args = ap.parse_args()
     cfg = load_pipeline(args.pipeline, args.overrides)
-    algo = compile_method(cfg.env, cfg.method, 1).algo
+    algo = compile_method(cfg).algo
     state = jax.jit(algo.init)(jax.random.PRNGKey(0))
     hp, env = algo.hp, algo.env
     phi, pi = algo.greedy(state)

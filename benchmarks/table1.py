@@ -51,6 +51,15 @@ RUNS = [
 ]
 
 
+def _own_schedule(path: Path, overrides: list[str]) -> list[str]:
+    """A wall-clock run lifts `train.updates` (`_NO_CAP`); its actor-rate schedule keeps the
+    length of the pipeline's own `train.updates` (`actor_lr_decay: updates`)."""
+    own = load_pipeline(path)
+    if _NO_CAP in overrides and getattr(own.method, "actor_lr_decay", None) == "updates":
+        return [f"method.actor_lr_decay={own.train.updates}"]
+    return []
+
+
 def _read_results(path: Path) -> dict[str, report.RunResult]:
     """The recorded runs, by run directory name."""
     return {Path(r["run_dir"]).name: report.RunResult(**r) for r in read_records(path)}
@@ -75,7 +84,8 @@ def main() -> None:
         if args.methods and method not in args.methods:
             continue
         for seed in args.seeds:
-            cfg = load_pipeline(ROOT / "pipelines" / pipeline, [*overrides, f"seed={seed}"])
+            path = ROOT / "pipelines" / pipeline
+            cfg = load_pipeline(path, [*overrides, *_own_schedule(path, overrides), f"seed={seed}"])
             if args.only and cfg.env.id not in args.only:
                 continue
             run_dir = args.root / f"{Path(pipeline).stem}{tag}-s{seed}"

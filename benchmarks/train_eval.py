@@ -74,7 +74,7 @@ def main() -> None:
     args = ap.parse_args()
     cfg = load_pipeline(args.pipeline, args.overrides)
     env = cfg.env.make()
-    algo = make_algorithm(env, env.default_params, cfg.method)
+    algo = make_algorithm(env, env.default_params, cfg.run_method)
     settings = eval_settings(cfg, env, cfg.eval.samples, cfg.eval.repeats)
 
     def score(state):

@@ -27,7 +27,7 @@ method:
   posterior: candidate          # the paper's candidate posteriors; `current` is the eq. 7 ablation
   batch: 64                     # B skills per candidate per update
   policy_init_scale: 3.0        # initial actions must cross the +-1/3 move thresholds
-  actor_lr_decay: 3000         # cosine-decay the actors' rates over the whole run (docs/decisions.md)
+  actor_lr_decay: updates       # cosine-decay the actors' rates over train.updates (the default)
 
 train:
   updates: 3000

@@ -64,7 +64,7 @@ def test_mi_estimator_independent_noise_is_not_overstated():
 def _algo(smoke_pipeline, *overrides: str):
     cfg = load_pipeline(smoke_pipeline, list(overrides))
     env = cfg.env.make()
-    return cfg, env, SkillsetEmpowerment(env, env.default_params, cfg.method)
+    return cfg, env, SkillsetEmpowerment(env, env.default_params, cfg.run_method)
 
 
 def _score(algo, env, state):
@@ -178,7 +178,7 @@ def test_smoke_training_raises_mi(smoke_pipeline):
 def test_candidate_chunking_does_not_change_the_update(smoke_pipeline):
     def one_update(chunk):
         _, _, algo = _algo(smoke_pipeline, f"method.candidate_chunk={chunk}")
-        state = algo.init(jax.random.PRNGKey(0))
+        state = jax.jit(algo.init)(jax.random.PRNGKey(0))
         return jax.jit(algo.update)(state, jax.random.PRNGKey(1))
 
     (s1, m1), (s2, m2) = one_update(7), one_update(1000)
@@ -194,8 +194,8 @@ def test_policy_skill_gain_scales_only_the_skill_rows(smoke_pipeline):
         ),
         _algo(smoke_pipeline, "method.policy_skill_gain=4"),
     )
-    pi_a = plain.greedy(plain.init(jax.random.PRNGKey(0)))[1]
-    pi_b = gained.greedy(gained.init(jax.random.PRNGKey(0)))[1]
+    pi_a = plain.greedy(jax.jit(plain.init)(jax.random.PRNGKey(0)))[1]
+    pi_b = gained.greedy(jax.jit(gained.init)(jax.random.PRNGKey(0)))[1]
     spec = plain.policy_spec
     obs_size, hidden = spec.sizes[0] - 2, spec.sizes[1]  # inputs: [obs, z], d = 2
     ratio = np.ones(spec.num_params)
@@ -206,7 +206,12 @@ def test_policy_skill_gain_scales_only_the_skill_rows(smoke_pipeline):
 def test_actor_lr_decay_follows_the_cosine_schedule(smoke_pipeline):
     """Under a constant gradient Adam steps by exactly its rate: decay 0 keeps `actor_lr`; decay K
     starts at `actor_lr` and holds `actor_lr_floor`·`actor_lr` from update K on, for both actors."""
-    _, _, const = _algo(smoke_pipeline, "method.actor_lr=1e-3", "method.phi_actor_lr=2e-3")
+    _, _, const = _algo(
+        smoke_pipeline,
+        "method.actor_lr=1e-3",
+        "method.phi_actor_lr=2e-3",
+        "method.actor_lr_decay=0",
+    )
     _, _, decayed = _algo(
         smoke_pipeline,
         "method.actor_lr=1e-3",
@@ -232,6 +237,17 @@ def test_actor_lr_decay_follows_the_cosine_schedule(smoke_pipeline):
         assert np.all(np.diff(got[:11]) < 0)
 
 
+def test_actor_lr_decay_defaults_to_the_runs_length(smoke_pipeline):
+    """`actor_lr_decay: updates` (the default) is the run's train.updates when the algorithm is
+    built, so the schedule stretches with --set train.updates and the config stays as written."""
+    cfg = load_pipeline(smoke_pipeline, ["train.updates=37"])
+    assert cfg.method.actor_lr_decay == "updates" and cfg.run_method.actor_lr_decay == 37
+    pinned = load_pipeline(smoke_pipeline, ["train.updates=37", "method.actor_lr_decay=5"])
+    assert pinned.run_method.actor_lr_decay == 5
+    with pytest.raises(TypeError, match="unresolved"):
+        SkillsetEmpowerment(cfg.env.make(), cfg.env.make().default_params, cfg.method)
+
+
 @pytest.mark.parametrize("rates", [("1e-3", "0"), ("0", "2e-3")], ids=["pi-only", "phi-only"])
 def test_each_actor_ascends_its_critic(smoke_pipeline, rates):
     """One update from init: Adam's first step is rate·sign(gradient), so Δλ must equal
@@ -242,7 +258,7 @@ def test_each_actor_ascends_its_critic(smoke_pipeline, rates):
     _, _, algo = _algo(
         smoke_pipeline, f"method.actor_lr={rates[0]}", f"method.phi_actor_lr={rates[1]}"
     )
-    state = algo.init(jax.random.PRNGKey(0))
+    state = jax.jit(algo.init)(jax.random.PRNGKey(0))
     new, _ = jax.jit(algo.update)(state, jax.random.PRNGKey(1))
     norm, hp = state.norm, algo.hp
     phi = algo._phi(state.mu, norm)

@@ -29,7 +29,7 @@ def _train_bound(pipeline: Path, overrides: list[str], updates: int = 600):
     cfg = load_pipeline(pipeline, overrides)
     env = cfg.env.make()
     algo = make_algorithm(env, env.default_params, cfg.method)
-    state = algo.init(jax.random.PRNGKey(0))
+    state = jax.jit(algo.init)(jax.random.PRNGKey(0))
     update = jax.jit(algo.update)
     bound = []
     for i in range(updates):
@@ -67,6 +67,7 @@ def test_run_trains_and_evaluates(runner, tmp_path: Path, pipeline: Path) -> Non
     assert np.isfinite(record["mi_nats"]) and record["phi"] == 0.0
     metrics = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
     assert {"mi_train", "phi", "value_loss"} <= set(metrics[-1])
+    assert ("vae_loss" in metrics[-1]) == (pipeline == RIG)
 
 
 def test_gcrl_goals_are_uniform_over_the_reachable_states() -> None:
@@ -93,17 +94,12 @@ def test_gcrl_raises_its_own_objective() -> None:
     assert last > first + 5.0, (first, last)
 
 
-@pytest.mark.slow
-def test_rig_scores_latent_goals() -> None:
-    cfg = load_pipeline(RIG, [*SMALL[:2], *TINY_VAE])
-    env = cfg.env.make()
-    algo = make_algorithm(env, env.default_params, cfg.method)
+def test_rig_latent_goals_are_the_probit_of_the_skill() -> None:
+    """RIG's goal in the VAE's latent space is Φ⁻¹((u + 1)/2): the prior's quantile of the
+    unit skill (its update runs in test_run_trains_and_evaluates[rig])."""
     u = jnp.array([[-1.0, -0.5, 0.0, 1.0]])
-    np.testing.assert_allclose(latent_goal(u)[0, 1:3], [-0.6745, 0.0], atol=1e-3)  # probit
+    np.testing.assert_allclose(latent_goal(u)[0, 1:3], [-0.6745, 0.0], atol=1e-3)
     assert np.all(np.isfinite(latent_goal(u)))
-    state = algo.init(jax.random.PRNGKey(0))
-    state, metrics = jax.jit(algo.update)(state, jax.random.PRNGKey(3))
-    assert np.isfinite(float(metrics["mi_train"])) and "vae_loss" in metrics
 
 
 def test_policy_skill_gain_scales_only_the_condition_rows() -> None:
@@ -113,7 +109,7 @@ def test_policy_skill_gain_scales_only_the_condition_rows() -> None:
         cfg = load_pipeline(VIC, [*SMALL, *overrides])
         env = cfg.env.make()
         algo = make_algorithm(env, env.default_params, cfg.method)
-        return algo, algo.init(jax.random.PRNGKey(0)).policy.actor
+        return algo, jax.jit(algo.init)(jax.random.PRNGKey(0)).policy.actor
 
     (algo, plain), (_, gained) = actor(), actor("method.policy_skill_gain=4")
     obs, hidden = algo.env.observation_size, algo.policy_spec.sizes[1]

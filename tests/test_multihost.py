@@ -24,6 +24,8 @@ SETS = [
     "train.log_every=1",
     "--set",
     "train.checkpoint_every=2",
+    "--set",
+    "method.actor_lr_decay=6",  # the extended run's length: every leg on one schedule
 ]
 
 

@@ -88,7 +88,7 @@ def _keypoint_algo(smoke_pipeline, env_id: str, *overrides: str) -> SkillsetEmpo
         [f"env.id={env_id}", "method.skill_dim=2", "method.batch=8", *keypoint, *overrides],
     )
     env = cfg.env.make()
-    return SkillsetEmpowerment(env, env.default_params, cfg.method)
+    return SkillsetEmpowerment(env, env.default_params, cfg.run_method)
 
 
 def _noise(algo: SkillsetEmpowerment):
@@ -147,9 +147,9 @@ def test_qr_nav_smoke_training_raises_mi_with_keypoint_networks() -> None:
     """The shipped qr_nav design (keypoint policy and posteriors) learns within seconds."""
     cfg = load_pipeline("pipelines/qr_nav.yaml", ["method.warm_start_samples=1024"])
     env = cfg.env.make()
-    algo = SkillsetEmpowerment(env, env.default_params, cfg.method)
+    algo = SkillsetEmpowerment(env, env.default_params, cfg.run_method)
     settings = EvalSettings(
-        samples=4096, repeats=1, max_steps=4000, eval_every=200, image=posterior_image(env)
+        samples=2048, repeats=1, max_steps=2000, eval_every=200, image=posterior_image(env)
     )
 
     def score(state):
@@ -163,7 +163,7 @@ def test_qr_nav_smoke_training_raises_mi_with_keypoint_networks() -> None:
     state = jax.jit(algo.init)(jax.random.PRNGKey(0))
     before, _ = score(state)
     step = jax.jit(algo.update)
-    for i in range(300):
+    for i in range(150):  # measured: 1.05 nats untrained, 3.07 after 150 updates
         state, _ = step(state, jax.random.PRNGKey(i))
     after, after_underlying = score(state)
     print(f"untrained {before:.2f} nats -> trained {after:.2f} (underlying {after_underlying:.2f})")

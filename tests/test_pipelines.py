@@ -39,8 +39,8 @@ def test_pipeline_validates(path):
 def _assert_one_update_runs(cfg) -> None:
     """One update of cfg's method from its initial state counts 1 and gives finite metrics."""
     env = cfg.env.make()
-    algo = make_algorithm(env, env.default_params, cfg.method)
-    state = algo.init(jax.random.PRNGKey(0))
+    algo = make_algorithm(env, env.default_params, cfg.run_method)
+    state = jax.jit(algo.init)(jax.random.PRNGKey(0))
     state, metrics = jax.jit(algo.update)(state, jax.random.PRNGKey(1))
     assert int(state.update) == 1
     assert all(np.isfinite(float(v)) for v in metrics.values()), metrics
@@ -67,8 +67,8 @@ def test_method_options_run(option):
     path = Path(__file__).parents[1] / "pipelines" / "four_rooms_nav_smoke.yaml"
     cfg = load_pipeline(path, [*TINY, option])
     env = cfg.env.make()
-    algo = SkillsetEmpowerment(env, env.default_params, cfg.method)
-    state = algo.init(jax.random.PRNGKey(0))
+    algo = SkillsetEmpowerment(env, env.default_params, cfg.run_method)
+    state = jax.jit(algo.init)(jax.random.PRNGKey(0))
     step = jax.jit(algo.update)
     for i in range(3):
         state, metrics = step(state, jax.random.PRNGKey(i))

@@ -50,8 +50,8 @@ def test_sharded_update_equals_unsharded_with_padding() -> None:
         for name, (pipeline, overrides) in cases.items():
             cfg = load_pipeline(f"pipelines/{pipeline}.yaml", overrides)
             env = cfg.env.make()
-            plain = SkillsetEmpowerment(env, env.default_params, cfg.method)
-            sharded = SkillsetEmpowerment(env, env.default_params, cfg.method, mesh)
+            plain = SkillsetEmpowerment(env, env.default_params, cfg.run_method)
+            sharded = SkillsetEmpowerment(env, env.default_params, cfg.run_method, mesh)
             assert plain.num_params % 2 == 1 and plain.layered == (name == "keypoint")
             state = jax.jit(plain.init)(jax.random.PRNGKey(0))
             a, ma = jax.jit(plain.update)(state, jax.random.PRNGKey(1))
@@ -81,7 +81,8 @@ def test_checkpoints_cross_restore_between_device_counts(tmp_path: Path) -> None
                 cfg = load_pipeline(
                     "pipelines/four_rooms_nav_smoke.yaml",
                     [f"train.updates={{updates}}", f"train.devices={{devices}}",
-                     "train.checkpoint_every=2", "train.log_every=1"],
+                     "train.checkpoint_every=2", "train.log_every=1",
+                     "method.actor_lr_decay=6"],  # the whole run's length in every leg
                 )
                 train(cfg, "{tmp_path}/" + name, resume=leg > 0, console=Console(quiet=True))
             lines = open("{tmp_path}/" + name + "/metrics.jsonl").read().splitlines()

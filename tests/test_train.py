@@ -43,8 +43,8 @@ def _patch_step(monkeypatch: pytest.MonkeyPatch, wrap) -> None:
     """Make every run's update go through `wrap(step, state, key, update)`."""
     real = stages.compile_method
 
-    def compiled(env_cfg, method_cfg, devices=1):
-        c = real(env_cfg, method_cfg, devices)
+    def compiled(cfg, devices=1):
+        c = real(cfg, devices)
         return c._replace(update_at=lambda s, k, u: wrap(c.update_at, s, k, u))
 
     monkeypatch.setattr(stages, "compile_method", compiled)
@@ -69,7 +69,7 @@ def test_train_prints_devices_and_policy_size(smoke_cli, tmp_path: Path) -> None
 
 def test_checkpoint_round_trip(smoke_pipeline, tmp_path: Path) -> None:
     cfg = load_pipeline(smoke_pipeline)
-    core = stages.compile_method(cfg.env, cfg.method)
+    core = stages.compile_method(cfg)
     state = core.init(jax.random.PRNGKey(3))
     later = jax.tree.map(lambda x: x + 1, state)
     with Checkpoints(tmp_path / "ck", keep=2) as ckpt:
@@ -88,10 +88,15 @@ def test_checkpoint_round_trip(smoke_pipeline, tmp_path: Path) -> None:
         assert meta["update"] == (update if update is not None else 15)
 
 
+# A run extended by --resume keeps an exact schedule when its length is a count: `updates` (the
+# default) would stretch it to the new train.updates.
+PINNED = ("--set", "method.actor_lr_decay=20")  # the reference's own length
+
+
 def test_resume_equals_uninterrupted(smoke_cli, tmp_path: Path, reference: Path) -> None:
     run_dir = tmp_path / "run"
-    assert smoke_cli(run_dir, "--set", "train.updates=10").exit_code == 0
-    result = smoke_cli(run_dir, "--resume")
+    assert smoke_cli(run_dir, "--set", "train.updates=10", *PINNED).exit_code == 0
+    result = smoke_cli(run_dir, "--resume", *PINNED)
     assert result.exit_code == 0, result.output
     _assert_same_metrics(_metrics(run_dir), _metrics(reference))
     assert load_pipeline(run_dir / "config.yaml").train.updates == 20
@@ -101,12 +106,12 @@ def test_resume_after_a_hard_kill_between_checkpoints(
     smoke_cli, tmp_path: Path, reference: Path
 ) -> None:
     run_dir = tmp_path / "run"
-    assert smoke_cli(run_dir, "--set", "train.updates=13").exit_code == 0
+    assert smoke_cli(run_dir, "--set", "train.updates=13", *PINNED).exit_code == 0
     # A kill after update 13's line but before its checkpoint landed, mid-way through a line:
     shutil.rmtree(run_dir / "checkpoints" / "13")
     with (run_dir / "metrics.jsonl").open("a") as out:
         out.write(json.dumps({"update": 14, "mi_train": 9.0}) + '\n{"update": 15, "mi_')
-    result = smoke_cli(run_dir, "--resume")
+    result = smoke_cli(run_dir, "--resume", *PINNED)
     assert result.exit_code == 0, result.output
     _assert_same_metrics(_metrics(run_dir), _metrics(reference))
 

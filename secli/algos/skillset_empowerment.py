@@ -74,7 +74,10 @@ from secli.core.skillset import (
 
 def _actor_rate(rate: float, hp: Any) -> Any:
     """An actor's Adam rate: constant, or cosine-decayed to `actor_lr_floor`·rate over
-    `actor_lr_decay` updates (the optimiser then carries a step count in its state)."""
+    `actor_lr_decay` updates (the optimiser then carries a step count in its state).  `hp` is
+    `PipelineConfig.run_method`: the decay length is a count."""
+    if isinstance(hp.actor_lr_decay, str):
+        raise TypeError("actor_lr_decay 'updates' is unresolved: pass PipelineConfig.run_method")
     if hp.actor_lr_decay == 0:
         return rate
     return optax.cosine_decay_schedule(rate, hp.actor_lr_decay, alpha=hp.actor_lr_floor)

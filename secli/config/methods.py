@@ -37,6 +37,11 @@ class MethodConfig:
         module, name = cls.algorithm.split(":")
         return getattr(importlib.import_module(module), name)
 
+    def for_run(self, updates: int) -> MethodConfig:
+        """This config with the settings that follow the run's length (`train.updates`)
+        resolved, as the algorithm takes it."""
+        return self
+
     def env_problems(self, env: Any) -> Iterator[tuple[str, str]]:
         """(field, message) for each rule between this method and an `Env` class."""
         for attr, what in self.needs.items():
@@ -121,11 +126,13 @@ class SkillsetEmpowermentConfig(_SkillsetForm):
     )
     actor_lr: float = param(1e-4, "Adam learning rate of the pi actor f_lambda.", ge=0)
     phi_actor_lr: float = param(1e-4, "Adam learning rate of the phi actor f_mu.", ge=0)
-    actor_lr_decay: int = param(
-        0,
+    actor_lr_decay: int | str = param(
+        "updates",
         "Updates over which both actors' learning rates decay (cosine) to actor_lr_floor times"
-        " their value, then stay there; 0 keeps them constant.",
+        " their value, then stay there: `updates` (the run's train.updates), a count, or 0 to"
+        " keep them constant.",
         ge=0,
+        pattern="updates",
     )
     actor_lr_floor: float = param(
         0.1, "Final fraction of the actors' learning rates when actor_lr_decay > 0.", gt=0, le=1
@@ -145,6 +152,11 @@ class SkillsetEmpowermentConfig(_SkillsetForm):
     normalizer_samples: int = param(
         1024, "Random-action rollouts used to fit the observation normaliser.", ge=16
     )
+
+    def for_run(self, updates: int) -> MethodConfig:
+        if self.actor_lr_decay != "updates":
+            return self
+        return dataclasses.replace(self, actor_lr_decay=updates)
 
     def problems(self) -> Iterator[tuple[str, str]]:
         """(field, message) for each rule that ties fields together."""

@@ -142,3 +142,9 @@ class PipelineConfig:
     visualize: VisualizeConfig = param(VisualizeConfig(), "Plot settings.")
     hier_policy: HierPolicyConfig = param(HierPolicyConfig(), "Hierarchical-policy settings.")
     stages: tuple[str, ...] = param(("train", "eval"), "Stages to run, in order.", choices=STAGES)
+
+    @property
+    def run_method(self) -> MethodConfig:
+        """The method section as the algorithm takes it: the settings that follow the run's
+        length (e.g. `actor_lr_decay: updates`) resolved from `train.updates`."""
+        return self.method.for_run(self.train.updates)

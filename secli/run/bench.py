@@ -64,7 +64,7 @@ def time_update(cfg: PipelineConfig, devices: int, repeats: int) -> dict[str, An
     """Compile and time one update of `cfg` on `devices` devices (see the module docstring)."""
     from secli.run.compiled import compile_method, resolve_devices
 
-    compiled = compile_method(cfg.env, cfg.method, len(resolve_devices(devices, cfg.method.id)))
+    compiled = compile_method(cfg, len(resolve_devices(devices, cfg.method.id)))
     state = compiled.init(jax.random.PRNGKey(0))
     key = jax.random.PRNGKey(1)
     t = time.perf_counter()

@@ -55,10 +55,15 @@ def resolve_devices(setting: int | str, method_id: str) -> list[Any]:
     return available[:count]
 
 
+def compile_method(cfg: Any, devices: int = 1) -> Compiled:
+    """The compiled algorithm of a pipeline config (built once per process and (env, method)),
+    its per-coordinate work sharded over the first `devices` devices; the method's settings
+    that follow the run's length are resolved from `train.updates`."""
+    return _compile(cfg.env, cfg.run_method, devices)
+
+
 @functools.lru_cache(maxsize=4)
-def compile_method(env_cfg: Any, method_cfg: Any, devices: int = 1) -> Compiled:
-    """The compiled algorithm of a config (built once per process and config), its
-    per-coordinate work sharded over the first `devices` devices."""
+def _compile(env_cfg: Any, method_cfg: Any, devices: int) -> Compiled:
     from jax.sharding import NamedSharding, PartitionSpec, SingleDeviceSharding
 
     env = env_cfg.make()

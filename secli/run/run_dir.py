@@ -76,7 +76,7 @@ def load_skillset(target: str | Path, step: int | None = None) -> Skillset:
     ckpt_dir = run_dir / CHECKPOINTS
     if not ckpt_dir.is_dir():
         raise UserError(f"{run_dir}: no checkpoint ({ckpt_dir} is missing); train the run first")
-    compiled = compile_method(cfg.env, cfg.method)
+    compiled = compile_method(cfg)
     abstract = jax.eval_shape(compiled.init, jax.random.PRNGKey(cfg.seed))
     with Checkpoints(ckpt_dir) as ckpt:
         step = ckpt.latest() if step is None else step

@@ -120,7 +120,7 @@ def _train(
     if primary:
         _claim_run_dir(cfg, run_dir, force)
     distributed.barrier("secli-run-dir-claimed")
-    compiled = compile_method(cfg.env, cfg.method, len(devices))
+    compiled = compile_method(cfg, len(devices))
     total = cfg.train.updates
     with Checkpoints(run_dir / CHECKPOINTS, keep=cfg.train.keep) as ckpt:
         if ckpt.latest() is None:
