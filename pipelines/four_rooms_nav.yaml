@@ -1,32 +1,38 @@
-# Skillset Empowerment on four_rooms_nav (paper-scale sizes, for an accelerator).
+# Skillset Empowerment on stochastic four-rooms navigation, sized for a laptop-class CPU (about
+# 20 minutes of training on a 2-core machine; README "Results" has what it reaches).
 #
 #   secli run pipelines/four_rooms_nav.yaml
 #
-# Keys left out take their defaults (secli/config.py); docs/decisions.md explains each choice the
-# paper leaves open.  Not yet benchmarked on this domain: see README "Results".
+# The same networks as four_rooms_nav_quick.yaml, trained 16 times longer; the paper-scale sizes
+# are pipelines/four_rooms_nav_accelerator.yaml.
+# Keys left out take their defaults (secli/config.py); docs/decisions.md explains each choice.
 
 name: four_rooms_nav
 seed: 0
 
 env:
-  id: four_rooms_nav
-  horizon: 5                    # n (paper appendix D)
+  id: four_rooms_nav            # rooms of offsets [-5, 5]^2 at centres (+-6, +-6); room redrawn every step
+  horizon: 5                    # n = 5 primitive steps per skill (paper appendix D)
 
 method:
   id: skillset_empowerment
-  skill_dim: 2                  # d (our choice; matches the 2-dim underlying state)
-  policy_hidden: [32]           # f_pi hidden widths (the paper gives no size)
+  skill_dim: 2                  # d: 2-dim skills, as the paper's four-rooms figures
+  policy_hidden: [32]           # f_pi: (s, z) 4 -> 32 tanh -> 2; |pi| = 226 (paper gives no size)
+  sigma0: 0.1                   # action noise std (paper: "small fixed"; our choice)
   posterior: candidate          # the paper's candidate posteriors; `current` is the eq. 7 ablation
-  batch: 128                     # B skills per candidate per update
+  batch: 64                     # B skills per candidate per update
+  perturb_std: 0.05             # sigma_p, antithetic perturbation of one policy parameter
+  actor_lr: 1.0e-4              # Adam on f_lambda (its output layer moves pi ~1e-3 per update)
+  actor_lr_decay: updates       # cosine-decay the actors' rates over train.updates (the default)
 
 train:
-  updates: 100000
+  updates: 80000                # about 20 minutes on 2 cores (14-15 ms per update)
   checkpoint_every: 10000
   keep: 3
   log_every: 100
 
 eval:
-  samples: 8192
+  samples: 8192                 # skills per repeat, split 60/20/20 train/val/test
   repeats: 5
 
 stages: [train, eval]

@@ -1,9 +1,12 @@
-# Skillset Empowerment on four_rooms_pnp (paper-scale sizes, for an accelerator).
+# Skillset Empowerment on four_rooms_pnp, sized for a laptop-class CPU (about 28 minutes of
+# training on a 2-core machine, from the quick pipeline's measured ms per update; not yet
+# benchmarked at this length: README "Results").
 #
 #   secli run pipelines/four_rooms_pnp.yaml
 #
-# Keys left out take their defaults (secli/config.py); docs/decisions.md explains each choice the
-# paper leaves open.  Not yet benchmarked on this domain: see README "Results".
+# The same networks as four_rooms_pnp_quick.yaml, trained 7 times longer, the actors' rates
+# cosine-decayed over the run (`actor_lr_decay: updates`, the default); the paper-scale sizes are
+# pipelines/four_rooms_pnp_accelerator.yaml.
 
 name: four_rooms_pnp
 seed: 0
@@ -17,11 +20,11 @@ method:
   skill_dim: 4                  # d (our choice; the paper's QR figures use d = 4)
   policy_hidden: [32]           # f_pi hidden widths (the paper gives no size)
   posterior: candidate          # the paper's candidate posteriors; `current` is the eq. 7 ablation
-  batch: 128                     # B skills per candidate per update
+  batch: 64                     # B skills per candidate per update
 
 train:
-  updates: 100000
-  checkpoint_every: 10000
+  updates: 35000                # about 28 minutes on 2 cores (47 ms per update at 5000)
+  checkpoint_every: 5000
   keep: 3
   log_every: 100
 

@@ -1,9 +1,12 @@
-# Skillset Empowerment on mountain_car (paper-scale sizes, for an accelerator).
+# Skillset Empowerment on mountain_car, sized for a laptop-class CPU (about 19 minutes of
+# training on a 2-core machine, from the quick pipeline's measured ms per update; not yet
+# benchmarked at this length: README "Results").
 #
 #   secli run pipelines/mountain_car.yaml
 #
-# Keys left out take their defaults (secli/config.py); docs/decisions.md explains each choice the
-# paper leaves open.  Not yet benchmarked on this domain: see README "Results".
+# The same networks as mountain_car_quick.yaml, trained 5 times longer, the actors' rates
+# cosine-decayed over the run (`actor_lr_decay: updates`, the default); the paper-scale sizes are
+# pipelines/mountain_car_accelerator.yaml.
 
 name: mountain_car
 seed: 0
@@ -18,11 +21,11 @@ method:
   skill_dim: 2                  # d (our choice; matches the 2-dim underlying state)
   policy_hidden: [32]           # f_pi hidden widths (the paper gives no size)
   posterior: candidate          # the paper's candidate posteriors; `current` is the eq. 7 ablation
-  batch: 128                     # B skills per candidate per update
+  batch: 64                     # B skills per candidate per update
 
 train:
-  updates: 100000
-  checkpoint_every: 10000
+  updates: 25000                # about 19 minutes on 2 cores (45 ms per update at 5000)
+  checkpoint_every: 5000
   keep: 3
   log_every: 100
 

@@ -75,11 +75,10 @@ def test_method_options_run(option):
     assert all(np.isfinite(float(v)) for v in metrics.values()), metrics
 
 
-@pytest.mark.parametrize(
-    "option", ["method.candidate_fit=full", "method.net=mlp", "method.critic=mlp"]
-)
+@pytest.mark.parametrize("option", ["method.candidate_fit=full", "method.net=mlp"])
 def test_qr_options_run(option):
-    """The rendered candidate path (full refits), the old MLP design and MLP critics on QR."""
+    """The rendered candidate path (full refits) and the old MLP design on QR (MLP critics do
+    not depend on the env: test_method_options_run)."""
     path = Path(__file__).parents[1] / "pipelines" / "qr_pnp_quick.yaml"
     _assert_one_update_runs(load_pipeline(path, [*TINY, "method.policy_hidden=[2]", option]))
 
