@@ -189,23 +189,47 @@ def test_hier_policy_says_an_unknown_env_has_no_task(tmp_path: Path) -> None:
         load_pipeline(path, ["stages=[train, hier_policy]"])
 
 
+def _events(path: Path) -> list:
+    """The events of one TensorBoard event file (TFRecord: length u64, its crc u32, the record,
+    its crc u32)."""
+    from tensorboardX.proto.event_pb2 import Event
+
+    data, events = path.read_bytes(), []
+    while data:
+        (length,) = struct.unpack("<Q", data[:8])
+        events.append(Event.FromString(data[12 : 12 + length]))
+        data = data[16 + length :]
+    return events
+
+
 def test_tensorboard_events_hold_the_logged_metrics(smoke_cli, tmp_path: Path) -> None:
     run_dir = tmp_path / "run"
     result = smoke_cli(run_dir, "--set", "train.tensorboard=true", "--set", "train.updates=4")
     assert result.exit_code == 0, result.output
-    from tensorboardX.proto.event_pb2 import Event
-
     [events] = list((run_dir / "tensorboard").glob("events.out.tfevents.*"))
-    data, scalars = events.read_bytes(), {}
-    while data:  # TFRecord: length (u64), its crc (u32), the record, its crc (u32)
-        (length,) = struct.unpack("<Q", data[:8])
-        event = Event.FromString(data[12 : 12 + length])
-        for value in event.summary.value:
-            scalars[(value.tag, event.step)] = value.simple_value
-        data = data[16 + length :]
+    scalars = {
+        (value.tag, event.step): value.simple_value
+        for event in _events(events)
+        for value in event.summary.value
+    }
     lines = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
     assert [r["update"] for r in lines] == [2, 4]
     for record in lines:
         for name, value in record.items():
             if name != "update":
                 assert scalars[(name, record["update"])] == pytest.approx(value, rel=1e-6)
+
+
+def test_tensorboard_resume_purges_events_past_the_checkpoint(smoke_cli, tmp_path: Path) -> None:
+    """A resumed session's event file opens with TensorBoard's purge marker at the update after
+    the checkpoint it resumed from, so the reader drops what a killed session logged past it."""
+    run_dir = tmp_path / "run"
+    board = ("--set", "train.tensorboard=true")
+    assert smoke_cli(run_dir, *board, "--set", "train.updates=4").exit_code == 0
+    result = smoke_cli(run_dir, *board, "--set", "train.updates=6", "--resume")
+    assert result.exit_code == 0, result.output
+    first, second = sorted((run_dir / "tensorboard").glob("events.out.tfevents.*"))
+    [marker] = [e for e in _events(second) if e.HasField("session_log")]
+    assert marker.session_log.status == marker.session_log.START and marker.step == 5
+    assert {e.step for e in _events(second) if e.summary.value} == {6}
+    assert {e.step for e in _events(first) if e.summary.value} == {2, 4}

@@ -235,11 +235,13 @@ class _Validator:
     def env(self, data: dict, path: str) -> EnvConfig:
         from secli.envs import env_class, list_envs, param_defaults
 
-        if isinstance(data.get("id"), str) and ":" in data["id"]:  # module:Class or gymnax:NAME
+        if isinstance(data.get("id"), str):  # resolve (and register) ids such as module:Class
             try:
                 env_class(data["id"])
             except UserError as e:
                 raise self.fail(_join(path, "id"), str(e)) from None
+            except KeyError:
+                pass  # no such id: registered_id says so, with the known ones
         env_id = self.registered_id(data, list_envs(), path)
         defaults = param_defaults(env_id)
         rules = getattr(env_class(env_id), "param_rules", {})
