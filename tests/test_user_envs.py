@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import importlib.metadata
 import json
+import os
 import struct
 from pathlib import Path
 from typing import NamedTuple
@@ -228,7 +229,10 @@ def test_tensorboard_resume_purges_events_past_the_checkpoint(smoke_cli, tmp_pat
     assert smoke_cli(run_dir, *board, "--set", "train.updates=4").exit_code == 0
     result = smoke_cli(run_dir, *board, "--set", "train.updates=6", "--resume")
     assert result.exit_code == 0, result.output
-    first, second = sorted((run_dir / "tensorboard").glob("events.out.tfevents.*"))
+    files = list((run_dir / "tensorboard").glob("events.out.tfevents.*"))
+    # Each session writes its own file, even when both open within the same second.
+    [first] = [f for f in files if f.name.endswith(f".from0.pid{os.getpid()}")]
+    [second] = [f for f in files if f.name.endswith(f".from4.pid{os.getpid()}")]
     [marker] = [e for e in _events(second) if e.HasField("session_log")]
     assert marker.session_log.status == marker.session_log.START and marker.step == 5
     assert {e.step for e in _events(second) if e.summary.value} == {6}

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -31,7 +32,13 @@ class MetricsLog:
         if self.tensorboard_dir is not None:  # installed: checked when the config was validated
             from tensorboardX import SummaryWriter
 
-            self._board = SummaryWriter(str(self.tensorboard_dir), purge_step=self.start + 1)
+            # tensorboardX names a file by the second it opens and truncates one of that name: a
+            # session's own suffix keeps a quick resume from overwriting the previous session.
+            self._board = SummaryWriter(
+                str(self.tensorboard_dir),
+                purge_step=self.start + 1,
+                filename_suffix=f".from{self.start}.pid{os.getpid()}",
+            )
         return self
 
     def write(self, record: dict[str, Any]) -> None:
