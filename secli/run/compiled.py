@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 
 from secli.algos import make_algorithm
-from secli.config import METHODS
+from secli.config import METHODS, PipelineConfig
 from secli.errors import UserError
 
 
@@ -55,7 +55,7 @@ def resolve_devices(setting: int | str, method_id: str) -> list[Any]:
     return available[:count]
 
 
-def compile_method(cfg: Any, devices: int = 1) -> Compiled:
+def compile_method(cfg: PipelineConfig, devices: int = 1) -> Compiled:
     """The compiled algorithm of a pipeline config (built once per process and (env, method)),
     its per-coordinate work sharded over the first `devices` devices; the method's settings
     that follow the run's length are resolved from `train.updates`."""
