@@ -1,10 +1,11 @@
-"""Score every kept checkpoint of a `secli train` run: a learning curve by update count.
+"""Score the kept checkpoints of a `secli train` run: a learning curve by update count.
 
     secli train pipelines/four_rooms_nav_quick.yaml --set train.updates=80000 \
         --set train.checkpoint_every=10000 --set train.keep=10 --run-dir /tmp/nav
     python benchmarks/checkpoint_curve.py /tmp/nav --label decay-s0 \
         --out benchmarks/results/four_rooms_nav_20min.jsonl
 
+`--minutes 5 10 20` scores only update 0, the last checkpoint within each mark and the last one.
 Each checkpoint is scored by the run's evaluation protocol (`secli eval RUN --step N`, which
 also appends to RUN/eval.jsonl) and one line per checkpoint, in `train_eval.py`'s format, is
 appended to --out.  Training minutes and ms/update come from the run's metrics.jsonl: they are
@@ -31,10 +32,19 @@ def main() -> None:
     ap.add_argument("--label", default="")
     ap.add_argument("--out", required=True)
     ap.add_argument("--repeats", type=int, help="evaluation repeats (default: the run's eval)")
+    ap.add_argument(
+        "--minutes",
+        type=float,
+        nargs="+",
+        help="score only update 0, the last checkpoint within each of these training minutes,"
+        " and the last checkpoint (default: every kept checkpoint)",
+    )
     args = ap.parse_args()
     cfg = load_pipeline(args.run_dir / CONFIG)
     wall = {0: 0.0} | {r["update"]: r["wall_s"] for r in read_records(args.run_dir / METRICS)}
     steps = sorted(int(p.name) for p in (args.run_dir / CHECKPOINTS).iterdir() if p.name.isdigit())
+    if args.minutes:
+        steps = sorted({0, steps[-1]} | {_last_within(steps, wall, 60 * m) for m in args.minutes})
     previous = None
     for step in steps:
         r = evaluate_run(args.run_dir, step=step, repeats=args.repeats)
@@ -46,6 +56,11 @@ def main() -> None:
         result = SimpleNamespace(**{k: r[k] for k in keys})
         append_line(args.out, curve_line(cfg, cfg.name, args.label, [], step, seconds, result, ms))
         previous = step if step in wall else previous
+
+
+def _last_within(steps: list[int], wall: dict[int, float], seconds: float) -> int:
+    """The last checkpoint whose update was logged within `seconds` of training (0 if none)."""
+    return max((s for s in steps if s in wall and wall[s] <= seconds), default=0)
 
 
 if __name__ == "__main__":

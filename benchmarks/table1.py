@@ -1,14 +1,21 @@
 """The paper's Table 1 on this machine: every (domain, method) over several seeds.
 
     python benchmarks/table1.py --seeds 0 1 2 [--only four_rooms_nav ...] [--methods vic ...]
+    python benchmarks/table1.py --budget converged --seeds 0 [--only ...] [--methods ...]
 
-Each run trains in `checkpoints/table1/<pipeline>[-<budget>][-current]-s<seed>/` (budgets:
-`DOMAINS`) and is scored by the common protocol (`secli eval`).  Its result is appended to
-`benchmarks/results/table1_runs.jsonl` (committed), and `secli report`'s aggregation over every
-line there writes `benchmarks/results/table1.{md,json}`.  Resumable, also on a fresh machine: a
-run already in table1_runs.jsonl is skipped, an evaluated run directory is recorded, a partly
-trained one resumes from its latest checkpoint.  It takes hours on 2 cores (the QR runs
-dominate: 10 or 30 minutes each, plus the evaluations).
+Two budgets (`BUDGETS`).  `table1`: the four-rooms runs train their quick pipeline's
+`train.updates`; the QR runs train for equal wall clock.  `converged`: the low-dimensional
+domains with their shipped CPU pipelines (`pipelines/<domain>.yaml`, trained to their own
+`train.updates`), the eq. 7 ablation at the same updates, and the baselines for the wall clock
+the issue's targets give each domain; every checkpoint is kept, so `checkpoint_curve.py` can
+score the curve afterwards.
+
+Each run trains in `checkpoints/<budget>/<pipeline>[-<tag>][-current]-s<seed>/` and is scored by
+the common protocol (`secli eval`).  Its result is appended to
+`benchmarks/results/<budget>_runs.jsonl` (committed), and `secli report`'s aggregation over every
+line there writes `benchmarks/results/<budget>.{md,json}`.  Resumable, also on a fresh machine: a
+run already recorded is skipped, an evaluated run directory is recorded, a partly trained one
+resumes from its latest checkpoint.  Hours on 2 cores.
 """
 
 from __future__ import annotations
@@ -27,28 +34,69 @@ from secli.run.run_dir import CHECKPOINTS, EVALS
 from secli.run.train import train
 
 ROOT = Path(__file__).parents[1]
-# Budgets: the four-rooms runs train their quick pipeline's `train.updates`; the QR runs train for
-# equal wall clock (`train.minutes`; 10 on qr_nav, 30 on qr_pnp), Skillset Empowerment with its
-# shipped pipeline and the baselines with theirs, all with the same keypoint networks.
 _NO_CAP = "train.updates=100000000"  # the minutes stop the run
-DOMAINS = [  # (domain, baseline, Skillset Empowerment's pipeline, budget overrides, run tag)
-    ("four_rooms_nav", "gcrl", "four_rooms_nav_quick.yaml", [], ""),
-    ("four_rooms_pnp", "gcrl", "four_rooms_pnp_quick.yaml", [], ""),
-    ("qr_nav", "rig", "qr_nav.yaml", ["train.minutes=10", _NO_CAP], "-10min"),
-    ("qr_pnp", "rig", "qr_pnp.yaml", ["train.minutes=30", _NO_CAP], "-30min"),
-]
-# (method, pipeline, --set overrides, run tag): the methods of the paper's Table 1 plus the eq. 7
-# ablation.
-RUNS = [
-    (method, pipeline, [*overrides, *budget], tag + suffix)
-    for domain, baseline, ours, budget, tag in DOMAINS
-    for method, pipeline, overrides, suffix in [
-        ("skillset_empowerment", ours, [], ""),
-        ("current", ours, ["method.posterior=current"], "-current"),
-        ("vic", f"vic_{domain}_quick.yaml", [], ""),
-        (baseline, f"{baseline}_{domain}_quick.yaml", [], ""),
+_KEEP_ALL = "train.keep=1000"  # every checkpoint stays, for the learning curve
+
+
+def _minutes(m: float) -> list[str]:
+    return [f"train.minutes={m:g}", _NO_CAP]
+
+
+# Per budget: (domain, baselines, Skillset Empowerment's pipeline, its overrides, the baselines'
+# overrides, run tag).  Table 1: the four-rooms runs train their quick pipeline's `train.updates`;
+# the QR runs train for equal wall clock (10 minutes on qr_nav, 30 on qr_pnp), all with the same
+# keypoint networks.  Converged: the shipped CPU pipelines to their own length (about 20, 28 and
+# 19 minutes here), the baselines for the issue's budgets (20, 30, 20 minutes); GCRL needs a
+# reachable-goal map, which mountain car does not define.
+BUDGETS = {
+    "table1": [
+        ("four_rooms_nav", ["vic", "gcrl"], "four_rooms_nav_quick.yaml", [], [], ""),
+        ("four_rooms_pnp", ["vic", "gcrl"], "four_rooms_pnp_quick.yaml", [], [], ""),
+        ("qr_nav", ["vic", "rig"], "qr_nav.yaml", _minutes(10), _minutes(10), "-10min"),
+        ("qr_pnp", ["vic", "rig"], "qr_pnp.yaml", _minutes(30), _minutes(30), "-30min"),
+    ],
+    "converged": [
+        (
+            "four_rooms_nav",
+            ["vic", "gcrl"],
+            "four_rooms_nav.yaml",
+            [_KEEP_ALL],
+            [_KEEP_ALL, "train.checkpoint_every=60000", *_minutes(20)],
+            "",
+        ),
+        (
+            "four_rooms_pnp",
+            ["vic", "gcrl"],
+            "four_rooms_pnp.yaml",
+            [_KEEP_ALL],
+            [_KEEP_ALL, "train.checkpoint_every=60000", *_minutes(30)],
+            "",
+        ),
+        (
+            "mountain_car",
+            ["vic"],
+            "mountain_car.yaml",
+            [_KEEP_ALL],
+            [_KEEP_ALL, "train.checkpoint_every=20000", *_minutes(20)],
+            "",
+        ),
+    ],
+}
+METHODS = ["skillset_empowerment", "current", "vic", "gcrl", "rig"]
+
+
+def runs(budget: str) -> list[tuple[str, str, list[str], str]]:
+    """(method, pipeline, --set overrides, run tag) of every run of `budget`: the methods of the
+    paper's Table 1 plus the eq. 7 ablation (`current`, Skillset Empowerment's pipeline)."""
+    return [
+        (method, pipeline, overrides, tag + suffix)
+        for domain, baselines, ours, our_set, their_set, tag in BUDGETS[budget]
+        for method, pipeline, overrides, suffix in [
+            ("skillset_empowerment", ours, our_set, ""),
+            ("current", ours, [*our_set, "method.posterior=current"], "-current"),
+            *((b, f"{b}_{domain}_quick.yaml", their_set, "") for b in baselines),
+        ]
     ]
-]
 
 
 def _own_schedule(path: Path, overrides: list[str]) -> list[str]:
@@ -72,15 +120,18 @@ def main() -> None:
     ap.add_argument(
         "--methods",
         nargs="+",
-        choices=["skillset_empowerment", "current", "vic", "gcrl", "rig"],
+        choices=METHODS,
         help="methods to run (default: all; `current` is the eq. 7 ablation)",
     )
-    ap.add_argument("--root", type=Path, default=ROOT / "checkpoints" / "table1")
-    ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "table1")
+    ap.add_argument("--budget", choices=sorted(BUDGETS), default="table1")
+    ap.add_argument("--root", type=Path, help="run directories (default: checkpoints/<budget>)")
+    ap.add_argument("--out", type=Path, help="default: benchmarks/results/<budget>")
     args = ap.parse_args()
-    runs_file = args.out.with_name("table1_runs.jsonl")
+    root = args.root or ROOT / "checkpoints" / args.budget
+    out = args.out or ROOT / "benchmarks" / "results" / args.budget
+    runs_file = out.with_name(f"{out.name}_runs.jsonl")
     runs_file.parent.mkdir(parents=True, exist_ok=True)
-    for method, pipeline, overrides, tag in RUNS:
+    for method, pipeline, overrides, tag in runs(args.budget):
         if args.methods and method not in args.methods:
             continue
         for seed in args.seeds:
@@ -88,7 +139,7 @@ def main() -> None:
             cfg = load_pipeline(path, [*overrides, *_own_schedule(path, overrides), f"seed={seed}"])
             if args.only and cfg.env.id not in args.only:
                 continue
-            run_dir = args.root / f"{Path(pipeline).stem}{tag}-s{seed}"
+            run_dir = root / f"{Path(pipeline).stem}{tag}-s{seed}"
             if run_dir.name in _read_results(runs_file):  # reread: another process may add
                 continue
             resume = (run_dir / CHECKPOINTS).is_dir()
@@ -101,9 +152,9 @@ def main() -> None:
                 where = os.path.relpath(run_dir, ROOT)  # no machine-specific prefix in the repo
                 f.write(json.dumps({**dataclasses.asdict(result), "run_dir": where}) + "\n")
     groups = report.aggregate(_read_results(runs_file).values())
-    args.out.with_suffix(".md").write_text(report.to_markdown(groups), encoding="utf-8")
+    out.with_suffix(".md").write_text(report.to_markdown(groups), encoding="utf-8")
     records = report.to_records(groups)
-    args.out.with_suffix(".json").write_text(json.dumps(records, indent=1) + "\n")
+    out.with_suffix(".json").write_text(json.dumps(records, indent=1) + "\n")
     print(report.to_markdown(groups))
 
 

@@ -26,7 +26,6 @@ TINY = [
 
 
 @pytest.mark.slow
-@pytest.mark.slow
 @pytest.mark.parametrize(
     "path",
     [pytest.param(p, marks=NEEDS_BRAX) if p.stem.startswith("ant") else p for p in PIPELINES],
