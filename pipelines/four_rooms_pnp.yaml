@@ -1,10 +1,10 @@
 # Skillset Empowerment on four_rooms_pnp, sized for a laptop-class CPU (about 28 minutes of
-# training on a 2-core machine, from the quick pipeline's measured ms per update; not yet
-# benchmarked at this length: README "Results").
+# training on a 2-core machine at the 62 ms per update measured at 35 000 updates, which read
+# 9.00 nats at 26 minutes and 9.46 at 36: README "Results").
 #
 #   secli run pipelines/four_rooms_pnp.yaml
 #
-# The same networks as four_rooms_pnp_quick.yaml, trained 7 times longer, the actors' rates
+# The same networks as four_rooms_pnp_quick.yaml, trained 5.4 times longer, the actors' rates
 # cosine-decayed over the run (`actor_lr_decay: updates`, the default); the paper-scale sizes are
 # pipelines/four_rooms_pnp_accelerator.yaml.
 
@@ -23,8 +23,8 @@ method:
   batch: 64                     # B skills per candidate per update
 
 train:
-  updates: 35000                # about 28 minutes on 2 cores (47 ms per update at 5000)
-  checkpoint_every: 5000
+  updates: 27000                # about 28 minutes on 2 cores (62 ms per update)
+  checkpoint_every: 3000
   keep: 3
   log_every: 100
 
