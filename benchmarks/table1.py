@@ -6,9 +6,9 @@
 Two budgets (`BUDGETS`).  `table1`: the four-rooms runs train their quick pipeline's
 `train.updates`; the QR runs train for equal wall clock.  `converged`: the low-dimensional
 domains with their shipped CPU pipelines (`pipelines/<domain>.yaml`, trained to their own
-`train.updates`), the eq. 7 ablation at the same updates, and the baselines for the wall clock
-the issue's targets give each domain; every checkpoint is kept, so `checkpoint_curve.py` can
-score the curve afterwards.
+`train.updates`), the eq. 7 ablation at the same updates, and the baselines for 20 or 30
+minutes of wall clock; every checkpoint is kept, so `checkpoint_curve.py` can score the curve
+afterwards.
 
 Each run trains in `checkpoints/<budget>/<pipeline>[-<tag>][-current]-s<seed>/` and is scored by
 the common protocol (`secli eval`).  Its result is appended to
@@ -39,15 +39,16 @@ _KEEP_ALL = "train.keep=1000"  # every checkpoint stays, for the learning curve
 
 
 def _minutes(m: float) -> list[str]:
+    """Overrides for a run of `m` minutes of training, whatever its `train.updates`."""
     return [f"train.minutes={m:g}", _NO_CAP]
 
 
 # Per budget: (domain, baselines, Skillset Empowerment's pipeline, its overrides, the baselines'
 # overrides, run tag).  Table 1: the four-rooms runs train their quick pipeline's `train.updates`;
 # the QR runs train for equal wall clock (10 minutes on qr_nav, 30 on qr_pnp), all with the same
-# keypoint networks.  Converged: the shipped CPU pipelines to their own length (about 20, 28 and
-# 19 minutes here), the baselines for the issue's budgets (20, 30, 20 minutes); GCRL needs a
-# reachable-goal map, which mountain car does not define.
+# keypoint networks.  Converged: the shipped CPU pipelines to their own length (about 20, 25 and
+# 19 minutes here), the baselines for 20, 30 and 20 minutes; GCRL needs a reachable-goal map,
+# which mountain car does not define.
 BUDGETS = {
     "table1": [
         ("four_rooms_nav", ["vic", "gcrl"], "four_rooms_nav_quick.yaml", [], [], ""),
