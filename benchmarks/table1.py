@@ -43,6 +43,13 @@ def _minutes(m: float) -> list[str]:
     return [f"train.minutes={m:g}", _NO_CAP]
 
 
+def _converged(domain: str, baselines: list[str], minutes: float, baseline_every: int) -> tuple:
+    """A converged-budget row: the shipped `<domain>.yaml` to its own length, the baselines for
+    `minutes` with a checkpoint every `baseline_every` updates; every checkpoint kept."""
+    baseline_set = [_KEEP_ALL, f"train.checkpoint_every={baseline_every}", *_minutes(minutes)]
+    return (domain, baselines, f"{domain}.yaml", [_KEEP_ALL], baseline_set, "")
+
+
 # Per budget: (domain, baselines, Skillset Empowerment's pipeline, its overrides, the baselines'
 # overrides, run tag).  Table 1: the four-rooms runs train their quick pipeline's `train.updates`;
 # the QR runs train for equal wall clock (10 minutes on qr_nav, 30 on qr_pnp), all with the same
@@ -57,30 +64,9 @@ BUDGETS = {
         ("qr_pnp", ["vic", "rig"], "qr_pnp.yaml", _minutes(30), _minutes(30), "-30min"),
     ],
     "converged": [
-        (
-            "four_rooms_nav",
-            ["vic", "gcrl"],
-            "four_rooms_nav.yaml",
-            [_KEEP_ALL],
-            [_KEEP_ALL, "train.checkpoint_every=60000", *_minutes(20)],
-            "",
-        ),
-        (
-            "four_rooms_pnp",
-            ["vic", "gcrl"],
-            "four_rooms_pnp.yaml",
-            [_KEEP_ALL],
-            [_KEEP_ALL, "train.checkpoint_every=60000", *_minutes(30)],
-            "",
-        ),
-        (
-            "mountain_car",
-            ["vic"],
-            "mountain_car.yaml",
-            [_KEEP_ALL],
-            [_KEEP_ALL, "train.checkpoint_every=20000", *_minutes(20)],
-            "",
-        ),
+        _converged("four_rooms_nav", ["vic", "gcrl"], minutes=20, baseline_every=60000),
+        _converged("four_rooms_pnp", ["vic", "gcrl"], minutes=30, baseline_every=60000),
+        _converged("mountain_car", ["vic"], minutes=20, baseline_every=20000),
     ],
 }
 METHODS = ["skillset_empowerment", "current", "vic", "gcrl", "rig"]

@@ -1,6 +1,6 @@
-# Skillset Empowerment on four_rooms_pnp, sized for a laptop-class CPU (about 28 minutes of
-# training on a 2-core machine at the 62 ms per update measured at 35 000 updates, which read
-# 9.00 nats at 26 minutes and 9.46 at 36: README "Results").
+# Skillset Empowerment on four_rooms_pnp, sized for a laptop-class CPU: 25 minutes of training
+# measured on a 2-core machine (56 ms per update; 28 at the slowest 62 ms seen), 9.39 nats on
+# seed 0 and 8.49 on seed 1 (README "Results").
 #
 #   secli run pipelines/four_rooms_pnp.yaml
 #
@@ -23,7 +23,7 @@ method:
   batch: 64                     # B skills per candidate per update
 
 train:
-  updates: 27000                # about 28 minutes on 2 cores (62 ms per update)
+  updates: 27000                # 25 minutes measured on 2 cores (56 ms per update)
   checkpoint_every: 3000
   keep: 3
   log_every: 100
