@@ -1,6 +1,5 @@
-# Skillset Empowerment on mountain_car, sized for a laptop-class CPU (about 19 minutes of
-# training on a 2-core machine, from the quick pipeline's measured ms per update; not yet
-# benchmarked at this length: README "Results").
+# Skillset Empowerment on mountain_car, sized for a laptop-class CPU (25 000 updates: 19.2
+# minutes of training on a 2-core machine, 4.81 nats; README "Results").
 #
 #   secli run pipelines/mountain_car.yaml
 #

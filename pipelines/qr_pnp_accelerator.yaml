@@ -4,7 +4,8 @@
 #   secli run pipelines/qr_pnp_accelerator.yaml
 #
 # Keys left out take their defaults (secli/config.py); docs/decisions.md explains each choice the
-# paper leaves open.  Not yet benchmarked on this domain: see README "Results".
+# paper leaves open.  Never trained to its length on a CPU; the same MLP design at a CPU size
+# read -0.58 nats after 30 minutes (README "Results").
 
 name: qr_pnp_accelerator
 seed: 0
