@@ -20,6 +20,7 @@ import pytest
 
 from secli.cli import app
 from secli.run.checkpoint import Checkpoints
+from secli.run.failures import stop_on_signal
 
 TIMING = ("wall_s", "updates_per_s")
 
@@ -123,6 +124,47 @@ def test_a_signal_saves_a_checkpoint_and_prints_the_resume_command(
     update = int(line.split()[3].rstrip(";"))
     assert update in Checkpoints(run_dir / "checkpoints").steps()
     assert not (run_dir / ".secli.lock").exists()
+
+
+def test_the_first_signal_in_the_loop_is_a_request_and_a_second_interrupts() -> None:
+    """Inside `stop_on_signal` SIGTERM or SIGINT only records a stop; a second one raises
+    KeyboardInterrupt; the handlers from before come back afterwards."""
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    with stop_on_signal() as stop:
+        os.kill(os.getpid(), signal.SIGTERM)
+        assert stop.signal == "SIGTERM"
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(1.0)  # the handler runs between bytecodes: well before this ends
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
+
+
+def test_a_real_signal_during_a_save_does_not_cut_it_off(
+    smoke_cli, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A real SIGINT that arrives while secli saves update 10 lets the save finish, and training
+    stops before update 11 with update 10 saved; --resume continues from it.  (Raised inside
+    the save, as a plain Ctrl-C handler would, it could leave orbax holding a lock: a hang.)"""
+    real, finished = Checkpoints.save, []
+
+    def save_with_a_signal(self, update, state, meta):
+        if update == 10 and 10 not in finished:
+            os.kill(os.getpid(), signal.SIGINT)
+        real(self, update, state, meta)
+        finished.append(update)
+
+    monkeypatch.setattr(Checkpoints, "save", save_with_a_signal)
+    run_dir = tmp_path / "run"
+    result = smoke_cli(run_dir)
+    assert result.exit_code == 130, result.output
+    [line] = result.stderr.splitlines()
+    assert line.startswith("interrupted at update 10; checkpoint saved; resume with: "), line
+    assert finished[-1] == 10
+    monkeypatch.setattr(Checkpoints, "save", real)
+    assert 10 in Checkpoints(run_dir / "checkpoints").steps()
+    result = smoke_cli(run_dir, "--resume")
+    assert result.exit_code == 0, result.output
+    assert "updates 10 -> 20" in result.stdout
 
 
 @pytest.mark.parametrize("times", [1, 2])

@@ -1,4 +1,5 @@
-"""What turns failures into a clean stop: SIGTERM as Ctrl-C, out-of-memory as one line."""
+"""What turns failures into a clean stop: SIGTERM as Ctrl-C, a signal during training as a stop
+between updates, out-of-memory as one line."""
 
 from __future__ import annotations
 
@@ -29,6 +30,38 @@ def terminate_as_interrupt() -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+@dataclasses.dataclass
+class StopRequest:
+    """The name of the first SIGINT or SIGTERM received while `stop_on_signal` was installed."""
+
+    signal: str | None = None
+
+
+@contextlib.contextmanager
+def stop_on_signal() -> Iterator[StopRequest]:
+    """Within the block the first SIGINT or SIGTERM only records a stop request, which the
+    training loop reads between updates, so no library call (an orbax write, a progress refresh)
+    is cut off midway and left holding a lock; a second one raises KeyboardInterrupt at once.
+    Only the main thread can handle signals; elsewhere the request stays empty."""
+    request = StopRequest()
+    if threading.current_thread() is not threading.main_thread():
+        yield request
+        return
+
+    def record(signum: int, frame: Any) -> None:
+        name = signal.Signals(signum).name
+        if request.signal is not None:
+            raise KeyboardInterrupt(name)
+        request.signal = name
+
+    previous = {s: signal.signal(s, record) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield request
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 @contextlib.contextmanager

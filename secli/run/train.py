@@ -26,7 +26,12 @@ from secli.errors import UserError
 from secli.run import distributed
 from secli.run.checkpoint import Checkpoints
 from secli.run.compiled import Compiled, compile_method, resolve_devices
-from secli.run.failures import out_of_memory_named, terminate_as_interrupt
+from secli.run.failures import (
+    StopRequest,
+    out_of_memory_named,
+    stop_on_signal,
+    terminate_as_interrupt,
+)
 from secli.run.jsonl import read_records
 from secli.run.metrics_log import MetricsLog
 from secli.run.progress import TrainProgress
@@ -78,9 +83,11 @@ def train(
     restores (from update 0 if none was saved; newer damaged ones are set aside); the pipeline
     may differ from the run's config.yaml only in `RESUMABLE_SECTIONS`, and config.yaml is
     rewritten with the new values.  Checkpoints: update 0, every `train.checkpoint_every`, the
-    last, and on Ctrl-C or SIGTERM (then `Interrupted` is raised).  A non-finite metric or state
-    stops training with a `UserError`; the bad state is not saved.  The run directory is locked
-    while training (`secli.run.run_lock`): a second `train` on a live run is refused.
+    last, and on Ctrl-C or SIGTERM (then `Interrupted` is raised): in the update loop the first
+    signal stops training between two updates, a second one interrupts at once.  A non-finite
+    metric or state stops training with a `UserError`; the bad state is not saved.  The run
+    directory is locked while training (`secli.run.run_lock`): a second `train` on a live run is
+    refused.
 
     metrics.jsonl gets a line every `train.log_every` updates and at the last: `update` (updates
     done), `wall_s`, every metric of that update as a float, and `updates_per_s` (since the
@@ -151,7 +158,12 @@ def _train(
         _say(
             console, f"training {cfg.name}: updates {start} -> {total}{budget}   run dir: {run_dir}"
         )
-        done, wall = _loop(cfg, compiled, ckpt, state, base_key, start, wall, run_dir, console)
+        with stop_on_signal() as stop:  # from here a signal stops training between updates
+            done, wall = _loop(
+                cfg, compiled, ckpt, state, base_key, start, wall, run_dir, console, stop
+            )
+        if stop.signal:  # it came with the last update: the run is whole, but what follows stops
+            raise Interrupted(done, run_dir, True)
     return TrainResult(run_dir, done, total, done - start, wall)
 
 
@@ -170,9 +182,10 @@ def _loop(
     wall0: float,
     run_dir: Path,
     console: Console,
+    stop: StopRequest,
 ) -> tuple[int, float]:
-    """The update loop from `start` to `train.updates` (or `train.minutes`); returns (updates
-    done, the run's wall seconds)."""
+    """The update loop from `start` to `train.updates` (or `train.minutes`), until `stop` is
+    requested; returns (updates done, the run's wall seconds)."""
     total, log_every, every = cfg.train.updates, cfg.train.log_every, cfg.train.checkpoint_every
     budget_s = 60 * cfg.train.minutes if cfg.train.minutes else math.inf
     out_of_time = False
@@ -185,6 +198,8 @@ def _loop(
     try:
         with TrainProgress(console, total, start) as progress, log:
             while carry[1] < total:
+                if _stop_requested(stop, carry[1], log_every):
+                    raise KeyboardInterrupt(stop.signal)  # saved below, as a Ctrl-C is
                 carry = _advance(compiled.update_at, base_key, carry)
                 state, done, metrics = carry
                 if done % log_every == 0 or done == total:
@@ -220,6 +235,14 @@ def _loop(
             raise Interrupted(done, run_dir, False, why) from None
         raise Interrupted(done, run_dir, True) from None
     return carry[1], wall0 + time.perf_counter() - t0
+
+
+def _stop_requested(stop: StopRequest, done: int, log_every: int) -> bool:
+    """Whether to stop before the next update: alone, as soon as a signal came; with several
+    processes, at log points and as process 0 says, so all stop at the same update."""
+    if jax.process_count() == 1:
+        return stop.signal is not None
+    return done % log_every == 0 and distributed.agree(stop.signal is not None)
 
 
 def _advance(update_at: Callable, base_key: jax.Array, carry: tuple) -> tuple[Any, int, dict]:
