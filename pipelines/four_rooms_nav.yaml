@@ -22,6 +22,8 @@ method:
   posterior: candidate          # the paper's candidate posteriors; `current` is the eq. 7 ablation
   batch: 64                     # B skills per candidate per update
   perturb_std: 0.05             # sigma_p, antithetic perturbation of one policy parameter
+  phi_bound: 1.0                # phi in (-1, 1): at the default 2, seeds 1, 2 pinned phi at 2 and
+                                # read 5.95, 5.86; at 1: 6.10, 6.06, 6.18 (docs/decisions.md)
   actor_lr: 1.0e-4              # Adam on f_lambda (its output layer moves pi ~1e-3 per update)
   actor_lr_decay: updates       # cosine-decay the actors' rates over train.updates (the default)
 
