@@ -139,32 +139,36 @@ def test_the_first_signal_in_the_loop_is_a_request_and_a_second_interrupts() -> 
     assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
 
 
+@pytest.mark.parametrize(
+    ("update", "resumed"), [(10, "updates 10 -> 20"), (20, "already trained to update 20")]
+)
 def test_a_real_signal_during_a_save_does_not_cut_it_off(
-    smoke_cli, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    smoke_cli, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, update: int, resumed: str
 ) -> None:
-    """A real SIGINT that arrives while secli saves update 10 lets the save finish, and training
-    stops before update 11 with update 10 saved; --resume continues from it.  (Raised inside
-    the save, as a plain Ctrl-C handler would, it could leave orbax holding a lock: a hang.)"""
+    """A real SIGINT that arrives while secli saves update 10 (or the last, 20) lets the save
+    finish, and training stops there with that update saved; --resume continues from it.
+    (Raised inside the save, as a plain Ctrl-C handler would, it could leave orbax holding a
+    lock: a hang.)"""
     real, finished = Checkpoints.save, []
 
-    def save_with_a_signal(self, update, state, meta):
-        if update == 10 and 10 not in finished:
+    def save_with_a_signal(self, step, state, meta):
+        if step == update and update not in finished:
             os.kill(os.getpid(), signal.SIGINT)
-        real(self, update, state, meta)
-        finished.append(update)
+        real(self, step, state, meta)
+        finished.append(step)
 
     monkeypatch.setattr(Checkpoints, "save", save_with_a_signal)
     run_dir = tmp_path / "run"
     result = smoke_cli(run_dir)
     assert result.exit_code == 130, result.output
     [line] = result.stderr.splitlines()
-    assert line.startswith("interrupted at update 10; checkpoint saved; resume with: "), line
-    assert finished[-1] == 10
+    assert line.startswith(f"interrupted at update {update}; checkpoint saved; resume with: "), line
+    assert finished[-1] == update
     monkeypatch.setattr(Checkpoints, "save", real)
-    assert 10 in Checkpoints(run_dir / "checkpoints").steps()
+    assert update in Checkpoints(run_dir / "checkpoints").steps()
     result = smoke_cli(run_dir, "--resume")
     assert result.exit_code == 0, result.output
-    assert "updates 10 -> 20" in result.stdout
+    assert resumed in result.stdout
 
 
 @pytest.mark.parametrize("times", [1, 2])

@@ -15,21 +15,30 @@ from secli.errors import UserError
 
 
 @contextlib.contextmanager
-def terminate_as_interrupt() -> Iterator[None]:
-    """SIGTERM (what schedulers and `kill` send) raises KeyboardInterrupt, so it saves and exits
-    like Ctrl-C; only the main thread can handle signals, elsewhere this does nothing."""
+def _handling(handler: Any, *signals: signal.Signals) -> Iterator[None]:
+    """`handler` for `signals` within the block, the previous handlers back afterwards; only the
+    main thread can handle signals, elsewhere this does nothing."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    previous = {s: signal.signal(s, handler) for s in signals}
+    try:
+        yield
+    finally:
+        for s, before in previous.items():
+            signal.signal(s, before)
+
+
+@contextlib.contextmanager
+def terminate_as_interrupt() -> Iterator[None]:
+    """SIGTERM (what schedulers and `kill` send) raises KeyboardInterrupt, so it saves and exits
+    like Ctrl-C (main thread only)."""
 
     def interrupt(signum: int, frame: Any) -> None:
         raise KeyboardInterrupt(signal.Signals(signum).name)
 
-    previous = signal.signal(signal.SIGTERM, interrupt)
-    try:
+    with _handling(interrupt, signal.SIGTERM):
         yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
 
 
 @dataclasses.dataclass
@@ -44,11 +53,8 @@ def stop_on_signal() -> Iterator[StopRequest]:
     """Within the block the first SIGINT or SIGTERM only records a stop request, which the
     training loop reads between updates, so no library call (an orbax write, a progress refresh)
     is cut off midway and left holding a lock; a second one raises KeyboardInterrupt at once.
-    Only the main thread can handle signals; elsewhere the request stays empty."""
+    Main thread only; elsewhere the request stays empty."""
     request = StopRequest()
-    if threading.current_thread() is not threading.main_thread():
-        yield request
-        return
 
     def record(signum: int, frame: Any) -> None:
         name = signal.Signals(signum).name
@@ -56,12 +62,8 @@ def stop_on_signal() -> Iterator[StopRequest]:
             raise KeyboardInterrupt(name)
         request.signal = name
 
-    previous = {s: signal.signal(s, record) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
+    with _handling(record, signal.SIGINT, signal.SIGTERM):
         yield request
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
 
 
 @contextlib.contextmanager
