@@ -187,6 +187,31 @@ def test_candidate_chunking_does_not_change_the_update(smoke_pipeline):
     assert m1.keys() == m2.keys()
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("critic", ["linear", "mlp"])
+def test_a_coordinate_subset_fits_those_critics_as_the_full_update_does(smoke_pipeline, critic):
+    """`coordinates_per_update`: the drawn coordinates' critics come out as in the full update
+    (same key, so the same rollouts), the others' critics stay as they were."""
+
+    def one_update(*overrides):
+        _, _, algo = _algo(smoke_pipeline, f"method.critic={critic}", *overrides)
+        state = jax.jit(algo.init)(jax.random.PRNGKey(0))
+        return algo, state, jax.jit(algo.update)(state, jax.random.PRNGKey(1))[0]
+
+    every, before, full = one_update()
+    some, _, part = one_update("method.coordinates_per_update=5")
+    np.testing.assert_array_equal(
+        every._coordinates(jax.random.PRNGKey(1)), np.arange(every.num_params)
+    )
+    drawn = np.asarray(some._coordinates(jax.random.PRNGKey(1)))
+    assert len(set(drawn.tolist())) == 5 and drawn.max() < some.num_params
+    kept = np.setdiff1d(np.arange(some.num_params), drawn)
+    for a, b, c in zip(*(jax.tree.leaves(s.critic) for s in (part, full, before)), strict=True):
+        np.testing.assert_allclose(a[drawn], b[drawn], rtol=1e-5, atol=1e-6)
+        np.testing.assert_array_equal(a[kept], c[kept])
+    np.testing.assert_allclose(part.psi, full.psi, rtol=1e-5, atol=1e-6)
+
+
 def test_policy_skill_gain_scales_only_the_skill_rows(smoke_pipeline):
     (_, _, plain), (_, _, gained) = (
         _algo(

@@ -44,6 +44,8 @@ def test_sharded_update_equals_unsharded_with_padding() -> None:
             mode: ("four_rooms_nav_smoke", ["method.policy_hidden=[7]", f"method.posterior={mode}"])
             for mode in ("candidate", "current")
         }
+        # 5 coordinates drawn per update: one padded on 2 devices.
+        cases["subset"] = ("four_rooms_nav_smoke", ["method.coordinates_per_update=5"])
         # Keypoint networks on qr_nav, the layered candidates: |π| = 6 + 35 = 41.
         cases["keypoint"] = ("qr_nav", ["method.policy_hidden=[3]", "method.posterior_hidden=[4]",
                                         "method.batch=8", "method.warm_start_samples=256"])
@@ -52,7 +54,8 @@ def test_sharded_update_equals_unsharded_with_padding() -> None:
             env = cfg.env.make()
             plain = SkillsetEmpowerment(env, env.default_params, cfg.run_method)
             sharded = SkillsetEmpowerment(env, env.default_params, cfg.run_method, mesh)
-            assert plain.num_params % 2 == 1 and plain.layered == (name == "keypoint")
+            assert plain.num_params % 2 == 1 or name == "subset"
+            assert plain.layered == (name == "keypoint")
             state = jax.jit(plain.init)(jax.random.PRNGKey(0))
             a, ma = jax.jit(plain.update)(state, jax.random.PRNGKey(1))
             replicated = jax.device_put(state, NamedSharding(mesh, PartitionSpec()))
@@ -64,7 +67,7 @@ def test_sharded_update_equals_unsharded_with_padding() -> None:
             print(name, "ok")
         """
     )
-    assert out.split() == ["candidate", "ok", "current", "ok", "keypoint", "ok"]
+    assert out.split() == ["candidate", "ok", "current", "ok", "subset", "ok", "keypoint", "ok"]
 
 
 def test_checkpoints_cross_restore_between_device_counts(tmp_path: Path) -> None:

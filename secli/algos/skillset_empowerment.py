@@ -9,6 +9,8 @@ One update (`update`, one jitted function, no host sync):
    difference of a pair is not swamped by sampling noise.  A perturbed coordinate is applied as a
    rank-one correction on the shared weights of an MLP (`secli.core.nets.apply_perturbed`): no
    |π|×|π| matrix of parameter copies (a keypoint network, a few hundred weights, uses copies).
+   `coordinates_per_update` = k > 0 evaluates the pairs of only k coordinates drawn at random
+   each update (not in the paper; the critics of the others are kept, step 5).
 3. Posteriors (eq. 16).  A base posterior q_ψ(z | s_n), persistent across updates, first scores
    the greedy skillset's fresh rollouts (the `mi_train` metric: a held-out training-time bound)
    and then takes `posterior_steps` Adam steps on them.  `posterior: candidate` (the paper):
@@ -24,7 +26,8 @@ One update (`update`, one jitted function, no host sync):
    half-difference (its least-squares fit); `critic: mlp` — per coordinate a small MLP Q_ωi(Δ)
    fitted by `critic_steps` Adam steps on squared error (eq. 17).  The φ critic Q_ρ (eq. 19) has
    the same form over the φ pair's targets, which are the MI of (φ, f_λ(s0, φ)) (the quantity
-   eq. 19 regresses on, measured directly).
+   eq. 19 regresses on, measured directly).  Only the critics of this update's coordinates are
+   fitted; all of them feed the actors.
 6. Actors.  f_λ ascends Σ_i Q_i(f_λ(s0, φ̄)[i]) (eq. 18): its gradient is the vector-Jacobian
    product of f_λ with the critics' slopes dQ_i/dπ_i.  f_μ ascends Q_ρ(f_μ(s0)) (eq. 20).
 
@@ -281,6 +284,21 @@ class SkillsetEmpowerment:
         w, s, before = jax.vmap(fit_one)(critic.params, critic.opt_state, targets)
         return Critic(w, s), jnp.mean(before)
 
+    def _coordinates(self, key: jax.Array) -> jax.Array:
+        """The π coordinates [k] whose candidate pairs this update evaluates: all |π| (the
+        paper), or `coordinates_per_update` of them drawn without replacement."""
+        k = self.hp.coordinates_per_update
+        if k == 0 or k >= self.num_params:
+            return jnp.arange(self.num_params)
+        return jax.random.choice(jax.random.fold_in(key, 1), self.num_params, (k,), replace=False)
+
+    def _fit_critics_at(
+        self, critic: Critic, coords: jax.Array, targets: jax.Array
+    ) -> tuple[Critic, jax.Array]:
+        """Fit the critics of `coords` [k] to their targets [k, 2]; the others are kept."""
+        fitted, loss = self._fit_critic(jax.tree.map(lambda a: a[coords], critic), targets)
+        return jax.tree.map(lambda a, b: a.at[coords].set(b), critic, fitted), loss
+
     def _linear_slope(self, critic: Critic) -> jax.Array:
         """b_i of the linear critics."""
         return critic.params[:, 1]
@@ -341,13 +359,22 @@ class SkillsetEmpowerment:
             u,
             hp.posterior_steps,
         )
-        # π candidates (i, ±σ_p) for every coordinate i, and their targets (eq. 17).
+        # π candidates (i, ±σ_p) for this update's coordinates i, and their targets (eq. 17).
+        coords = self._coordinates(key)  # [k]
         targets = map_over_devices(
-            self._pair_targets, self.num_params, self.mesh, pi, norm, psi, z, noise
-        )  # [|π|, 2]
+            lambda i, c, *args: self._pair_targets(c[i], *args),
+            coords.shape[0],
+            self.mesh,
+            coords,
+            pi,
+            norm,
+            psi,
+            z,
+            noise,
+        )  # [k, 2]
         targets_phi = self._phi_targets(psi, x_phi, u)  # [2]
 
-        critic, critic_loss = self._fit_critic(state.critic, targets)
+        critic, critic_loss = self._fit_critics_at(state.critic, coords, targets)
         critic_phi, critic_phi_loss = self._fit_critic(
             state.critic_phi, jnp.reshape(targets_phi, (1, 2))
         )

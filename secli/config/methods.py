@@ -118,6 +118,13 @@ class SkillsetEmpowermentConfig(_SkillsetForm):
     )
     batch: int = param(64, "Skills rolled out per candidate skillset per update (B).", ge=2)
     perturb_std: float = param(0.05, "Perturbation sigma_p of one policy parameter.", gt=0)
+    coordinates_per_update: int = param(
+        0,
+        "Policy parameters whose candidate pairs an update evaluates, drawn at random without"
+        " replacement (the others' critics are kept); 0, or any value >= |pi|: all of them"
+        " (the paper).",
+        ge=0,
+    )
     phi_perturb_std: float = param(0.1, "Perturbation sigma_phi of phi.", gt=0)
     phi_init: float = param(0.0, "Initial phi (log half-side of the skill cube).")
     phi_bound: float = param(2.0, "phi is squashed into (-phi_bound, phi_bound).", gt=0)
