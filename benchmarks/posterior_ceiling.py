@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import operator
 from collections import defaultdict
 from typing import Any
 
@@ -66,7 +67,7 @@ def reachable_states(env: Any, env_params: Any) -> int:
     for _ in range(int(env_params.horizon)):
         nxt = successors(states)
         _, first = np.unique(np.asarray(jax.vmap(env.underlying)(nxt)), axis=0, return_index=True)
-        states = jax.tree.map(lambda x, keep=first: x[keep], nxt)
+        states = jax.tree.map(operator.itemgetter(first), nxt)
     return len(first)
 
 
