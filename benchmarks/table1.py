@@ -86,6 +86,12 @@ def runs(budget: str) -> list[tuple[str, str, list[str], str]]:
     ]
 
 
+def _scaled(overrides: list[str], scale: float) -> list[str]:
+    """`overrides` with each `train.minutes` budget multiplied by `scale`."""
+    key = "train.minutes="
+    return [f"{key}{float(o[len(key) :]) * scale:g}" if o.startswith(key) else o for o in overrides]
+
+
 def _own_schedule(path: Path, overrides: list[str]) -> list[str]:
     """A wall-clock run lifts `train.updates` (`_NO_CAP`); its actor-rate schedule keeps the
     length of the pipeline's own `train.updates` (`actor_lr_decay: updates`)."""
@@ -113,6 +119,14 @@ def main() -> None:
     ap.add_argument("--budget", choices=sorted(BUDGETS), default="table1")
     ap.add_argument("--root", type=Path, help="run directories (default: checkpoints/<budget>)")
     ap.add_argument("--out", type=Path, help="default: benchmarks/results/<budget>")
+    ap.add_argument(
+        "--minutes-scale",
+        type=float,
+        default=1.0,
+        help="multiply every wall-clock budget: this machine's ms per update of a reference"
+        " pipeline today over the one recorded when the budgets were set (a slow day gets more"
+        " minutes, so a baseline gets the same compute)",
+    )
     args = ap.parse_args()
     root = args.root or ROOT / "checkpoints" / args.budget
     out = args.out or ROOT / "benchmarks" / "results" / args.budget
@@ -121,6 +135,7 @@ def main() -> None:
     for method, pipeline, overrides, tag in runs(args.budget):
         if args.methods and method not in args.methods:
             continue
+        overrides = _scaled(overrides, args.minutes_scale)
         for seed in args.seeds:
             path = ROOT / "pipelines" / pipeline
             cfg = load_pipeline(path, [*overrides, *_own_schedule(path, overrides), f"seed={seed}"])
