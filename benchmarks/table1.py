@@ -30,6 +30,7 @@ from secli.config import load_pipeline
 from secli.run import report
 from secli.run.evaluate import evaluate_run
 from secli.run.jsonl import read_records
+from secli.run.machine import describe_machine
 from secli.run.run_dir import CHECKPOINTS, EVALS
 from secli.run.train import train
 
@@ -102,8 +103,12 @@ def _own_schedule(path: Path, overrides: list[str]) -> list[str]:
 
 
 def _read_results(path: Path) -> dict[str, report.RunResult]:
-    """The recorded runs, by run directory name."""
-    return {Path(r["run_dir"]).name: report.RunResult(**r) for r in read_records(path)}
+    """The recorded runs, by run directory name (the machine each was finished on dropped)."""
+    fields = {f.name for f in dataclasses.fields(report.RunResult)}
+    return {
+        Path(r["run_dir"]).name: report.RunResult(**{k: r[k] for k in fields & r.keys()})
+        for r in read_records(path)
+    }
 
 
 def main() -> None:
@@ -152,7 +157,8 @@ def main() -> None:
             print(f"{run_dir.name}: {result.mi_nats:.3f} nats", flush=True)
             with runs_file.open("a", encoding="utf-8") as f:
                 where = os.path.relpath(run_dir, ROOT)  # no machine-specific prefix in the repo
-                f.write(json.dumps({**dataclasses.asdict(result), "run_dir": where}) + "\n")
+                line = {**dataclasses.asdict(result), "run_dir": where}
+                f.write(json.dumps({**line, "machine": describe_machine()}) + "\n")
     groups = report.aggregate(_read_results(runs_file).values())
     out.with_suffix(".md").write_text(report.to_markdown(groups), encoding="utf-8")
     records = report.to_records(groups)

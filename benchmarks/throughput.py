@@ -19,8 +19,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import statistics
 import time
 
@@ -29,6 +27,7 @@ import jax
 from secli.algos.skillset_empowerment import SkillsetEmpowerment
 from secli.config import load_pipeline
 from secli.run.bench import matmul_flops_per_s, update_flops
+from secli.run.machine import describe_machine
 
 
 def time_update(pipeline: str, overrides: list[str], repeats: int) -> dict:
@@ -81,7 +80,7 @@ def main() -> None:
             rows.append(row)
             print(json.dumps(row), flush=True)
     result = {
-        "machine": f"{platform.machine()}, {os.cpu_count()} cores",
+        "machine": describe_machine(),
         "devices": [str(d) for d in jax.devices()],
         "jax": jax.__version__,
         "matmul_flops_per_s": peak,

@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import time
 from typing import Any
 
@@ -23,6 +21,7 @@ from secli.algos import make_algorithm
 from secli.config import load_pipeline
 from secli.core.evaluate import evaluate
 from secli.run.evaluate import eval_settings
+from secli.run.machine import describe_machine
 
 
 def curve_line(
@@ -52,7 +51,7 @@ def curve_line(
         "mi_underlying_nats": getattr(result, "mi_underlying_nats", None),
         "phi": result.phi,
         "ms_per_update": ms_per_update,
-        "machine": f"{platform.machine()} {os.cpu_count()} cores, {platform.processor() or 'cpu'}",
+        "machine": describe_machine(),
         "jax": jax.__version__,
     }
 

@@ -11,8 +11,6 @@ throughput measured in the same run.  Run it alone: other work on the machine sk
 
 from __future__ import annotations
 
-import os
-import platform
 import statistics
 import time
 from typing import Any
@@ -21,6 +19,7 @@ import jax
 import jax.numpy as jnp
 
 from secli.config import PipelineConfig, load_pipeline
+from secli.run.machine import describe_machine
 
 
 def matmul_flops_per_s(n: int = 1024, repeats: int = 10) -> float:
@@ -122,7 +121,7 @@ def bench(
     return {
         "pipeline": pipeline,
         "overrides": overrides,
-        "machine": f"{platform.machine()}, {os.cpu_count()} cores",
+        "machine": describe_machine(),
         "device_kind": jax.devices()[0].device_kind,
         "jax": jax.__version__,
         "matmul_flops_per_s": peak,
