@@ -1,11 +1,15 @@
-# Skillset Empowerment on mountain_car, sized for a laptop-class CPU (25 000 updates: 19.2
-# minutes of training on a 2-core machine, 4.81 nats; README "Results").
+# Skillset Empowerment on mountain_car, sized for a laptop-class CPU (100 000 updates: 26.8
+# minutes alone on a 2-core machine on a day the speed reference read F = 1.698, about 16 at
+# F = 1; 5.05, 4.97, 4.79 nats on seeds 0, 1, 2; README "Results").
 #
 #   secli run pipelines/mountain_car.yaml
 #
-# The same networks as mountain_car_quick.yaml, trained 5 times longer, the actors' rates
-# cosine-decayed over the run (`actor_lr_decay: updates`, the default); the paper-scale sizes are
-# pipelines/mountain_car_accelerator.yaml.
+# The same networks as mountain_car_quick.yaml. Each update evaluates the candidate pairs of 48
+# random policy parameters of the 193 (`coordinates_per_update`), so it costs about a fifth of a
+# full update and the run trains 4x as many; the actors' rates cosine-decay over the run
+# (`actor_lr_decay: updates`, the default). Against the full update for 25 000 updates in about
+# the same time this gained +0.24, +1.83, +0.43 nats on seeds 0, 1, 2 (docs/decisions.md,
+# "coordinates_per_update"). The paper-scale sizes are pipelines/mountain_car_accelerator.yaml.
 
 name: mountain_car
 seed: 0
@@ -21,10 +25,11 @@ method:
   policy_hidden: [32]           # f_pi hidden widths (the paper gives no size)
   posterior: candidate          # the paper's candidate posteriors; `current` is the eq. 7 ablation
   batch: 64                     # B skills per candidate per update
+  coordinates_per_update: 48    # k of |pi| = 193 candidate pairs per update (0: all, the paper)
 
 train:
-  updates: 25000                # about 19 minutes on 2 cores (45 ms per update at 5000)
-  checkpoint_every: 5000
+  updates: 100000               # about 16 minutes on 2 cores at F = 1 (10 ms per update)
+  checkpoint_every: 10000
   keep: 3
   log_every: 100
 
