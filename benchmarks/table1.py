@@ -55,7 +55,7 @@ def _converged(domain: str, baselines: list[str], minutes: float, baseline_every
 # overrides, run tag).  Table 1: the four-rooms runs train their quick pipeline's `train.updates`;
 # the QR runs train for equal wall clock (10 minutes on qr_nav, 30 on qr_pnp), all with the same
 # keypoint networks.  Converged: the shipped CPU pipelines to their own length (about 20, 25 and
-# 19 minutes here), the baselines for 20, 30 and 20 minutes; GCRL needs a reachable-goal map,
+# 16 minutes here), the baselines for 20, 30 and 20 minutes; GCRL needs a reachable-goal map,
 # which mountain car does not define.
 BUDGETS = {
     "table1": [
