@@ -10,9 +10,9 @@ _VECTOR_FLAGS = ("avx2", "avx512f")
 
 
 def cpu_model(cpuinfo: str = "/proc/cpuinfo") -> str:
-    """The CPU's model name and its widest vector extensions, e.g. "Intel(R) Xeon(R) Processor @
-    2.00GHz (avx2, avx512f)"; `platform.processor()` (or "unknown CPU") where /proc/cpuinfo is
-    not readable."""
+    """The CPU's model name and which of AVX2 and AVX-512F it has, e.g. "Intel(R) Xeon(R)
+    Processor @ 2.00GHz (avx2, avx512f)"; `platform.processor()` (or "unknown CPU") where
+    /proc/cpuinfo is not readable."""
     try:
         with open(cpuinfo) as f:
             text = f.read()
