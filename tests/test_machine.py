@@ -1,5 +1,8 @@
 """The machine named in benchmark records carries the CPU model and its vector extensions."""
 
+import os
+import platform
+
 from secli.run.machine import cpu_model, describe_machine
 
 CPUINFO = """processor\t: 0
@@ -24,10 +27,14 @@ def test_cpu_model_without_vector_flags_is_the_name_alone(tmp_path):
     assert cpu_model(str(path)) == "Some ARM core"
 
 
-def test_unreadable_cpuinfo_still_names_a_cpu(tmp_path):
-    assert cpu_model(str(tmp_path / "missing"))  # platform.processor() or "unknown CPU"
+def test_unreadable_cpuinfo_falls_back_to_platform(tmp_path, monkeypatch):
+    missing = str(tmp_path / "missing")
+    monkeypatch.setattr(platform, "processor", lambda: "x86_64")
+    assert cpu_model(missing) == "x86_64"
+    monkeypatch.setattr(platform, "processor", lambda: "")
+    assert cpu_model(missing) == "unknown CPU"
 
 
 def test_describe_machine_has_cores_and_model():
-    line = describe_machine()
-    assert " cores, " in line and line.split(" cores, ", 1)[1]
+    arch, cores, model = describe_machine().split(", ", 2)
+    assert arch == platform.machine() and cores == f"{os.cpu_count()} cores" and model
