@@ -2,12 +2,14 @@
 
     python benchmarks/action_noise.py RUN_DIR [--sigma0 0.1 0.05 0] [--out FILE.jsonl]
 
-For the run's latest skillset, at each σ0: the plug-in H(S_n | Z) of the underlying state, from
-`--repeats` rollouts of each of `--skills` fixed skills (different environment keys and action
-noise each time; discrete states only), and the shipped held-out Ĩ (`secli eval`'s protocol, one
-repeat of eval.samples) of the same skillset rolled out with that σ0.  The run is trained and
-scored at its pipeline's σ0; the others show what the noise takes.  Used in docs/decisions.md
-("Image domains").
+For the run's latest skillset, at each σ0, from `--repeats` rollouts of each of `--skills` fixed
+skills (different environment keys and action noise each time): the plug-in H(S_n | Z) of the
+underlying state where it is discrete (integer cells; null elsewhere), the within-skill spread of
+each underlying-state dimension as a fraction of its spread over all skills, and the shipped
+held-out Ĩ (`secli eval`'s protocol, `--eval-repeats` repeats of eval.samples, default one) of
+the same skillset rolled out with that σ0.  The run is trained and scored at its pipeline's σ0;
+the others show what the noise takes.  Used in docs/decisions.md ("Image domains", "Mountain
+car").
 """
 
 from __future__ import annotations
@@ -33,18 +35,28 @@ def conditional_entropy(states: np.ndarray) -> float:
     return float(np.mean(out))
 
 
+def relative_spread(states: np.ndarray) -> list[float]:
+    """Per state dimension: the mean over skills of the std over repeats, divided by the std over
+    all skills and repeats (0: the noise moves no skill; 1: a skill ends anywhere), states
+    [skills, repeats, s]."""
+    within = states.std(axis=1).mean(axis=0)
+    overall = np.maximum(states.reshape(-1, states.shape[-1]).std(axis=0), 1e-12)
+    return [round(float(r), 4) for r in within / overall]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("run_dir")
     ap.add_argument("--sigma0", type=float, nargs="+", default=[0.1, 0.05, 0.0])
     ap.add_argument("--skills", type=int, default=1024)
     ap.add_argument("--repeats", type=int, default=16)
+    ap.add_argument("--eval-repeats", type=int, default=1, help="repeats of the held-out Ĩ")
     ap.add_argument("--out", help="append one JSON line per σ0 here")
     args = ap.parse_args()
     sk = load_skillset(args.run_dir)
     hp, env, params = sk.cfg.method, sk.compiled.env, sk.compiled.env_params
     u = jax.random.uniform(jax.random.PRNGKey(0), (args.skills, hp.skill_dim), minval=-1, maxval=1)
-    settings = eval_settings(sk.cfg, env, sk.cfg.eval.samples, 1)
+    settings = eval_settings(sk.cfg, env, sk.cfg.eval.samples, args.eval_repeats)
     for sigma0 in args.sigma0:
         states = [
             sample_skillset(
@@ -60,7 +72,9 @@ def main() -> None:
             ).state_n
             for r in range(args.repeats)
         ]
-        h = conditional_entropy(np.stack([np.asarray(s) for s in states], 1))
+        states = np.stack([np.asarray(s) for s in states], 1)
+        discrete = bool(np.all(states == np.rint(states)))
+        h = round(conditional_entropy(states), 4) if discrete else None
         r = evaluate(
             jax.random.PRNGKey(12345),
             env,
@@ -76,8 +90,10 @@ def main() -> None:
             "update": sk.update,
             "trained_sigma0": hp.sigma0,
             "sigma0": sigma0,
-            "h_sn_given_z_nats": round(h, 4),
+            "h_sn_given_z_nats": h,
+            "relative_spread": relative_spread(states),
             "mi_nats": round(r.mi_nats, 4),
+            "per_repeat": [round(v, 4) for v in r.per_repeat],
             "mi_underlying_nats": round(r.mi_underlying_nats, 4),
             "samples": sk.cfg.eval.samples,
         }
