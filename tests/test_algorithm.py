@@ -343,6 +343,29 @@ def test_evaluate_known_answer_at_table_1_sizes():
     assert r.h_z_nats == pytest.approx(d * (phi + np.log(2.0)), abs=1e-5)
 
 
+class _Blind(_Echo):
+    """_Echo observed through a blindfold: the observation is 0, the underlying state the action."""
+
+    def step(self, key, state, action, params):
+        return jnp.zeros(4), action, jnp.float32(0), jnp.bool_(False), {}
+
+
+def test_mi_underlying_is_fitted_on_the_state_when_the_observation_differs():
+    """Same shapes, different values: the evaluation must fit the state, not reuse the
+    observation's fit (which it does only where every observation equals its state)."""
+    r = evaluate(
+        jax.random.PRNGKey(3),
+        _Blind(),
+        _Echo.Params(),
+        lambda obs, z: z[None],
+        jnp.float32(0.0),
+        0.1,
+        4,
+        FAST_EVAL,
+    )
+    assert r.mi_nats < 0.0 < 4.0 < r.mi_underlying_nats, r
+
+
 def test_no_information_reads_minus_0_18_per_dimension():
     """s_n independent of z: the estimate sits at the estimator's floor −0.176·d from both sides
     (a diagonal Gaussian fitted to a uniform), not merely ≤ 0."""

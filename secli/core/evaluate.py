@@ -163,12 +163,22 @@ def evaluate(
         smp = sample_skillset(
             k_s, env, env_params, policy_mean, phi, settings.samples, sigma0, skill_dim
         )
-        under = settings._replace(image=None)
-        return held_out_mi(k_f, smp.obs_n, smp.u, settings), held_out_mi(
-            k_f, smp.state_n, smp.u, under
-        )
+        return held_out_mi(k_f, smp.obs_n, smp.u, settings), k_f, smp
 
-    pairs = [one(k) for k in jax.random.split(key, settings.repeats)]
+    under_fit = jax.jit(
+        lambda k_f, smp: held_out_mi(k_f, smp.state_n, smp.u, settings._replace(image=None))
+    )
+    pairs = []
+    for k in jax.random.split(key, settings.repeats):
+        mi, k_f, smp = one(k)
+        # Where every observation is its state (four rooms, mountain car) the state's fit would
+        # repeat the observation's on the same rows with the same key: reuse it.
+        same = (
+            settings.image is None
+            and smp.obs_n.shape == smp.state_n.shape
+            and bool(jnp.array_equal(smp.obs_n, smp.state_n))
+        )
+        pairs.append((mi, mi if same else under_fit(k_f, smp)))
     values = [float(v) for v, _ in pairs]
     under = [float(v) for _, v in pairs]
     return EvalResult(
