@@ -1,0 +1,107 @@
+"""How much of the reachable state space a trained skillset's skills end in.
+
+    python benchmarks/coverage.py RUN_DIR [--samples 65536] [--bins 30] [--out FILE]
+
+The reachable set is sampled with the env's own dynamics: rollouts from the start whose actions
+ignore the state, N(0, σ²) per step and dimension (clipped by the env) at σ = 0.5 (spread) and
+σ = 10 (bang-bang).  Both sets of skill-terminating states (underlying states) are binned on a
+grid of `--bins` cells per dimension over the reachable set's bounding box; the script prints
+the cells each occupies, the fraction of reachable cells the skillset reaches, and each set's
+plug-in entropy on the grid (nats).  For low-dimensional continuous states (mountain car,
+four rooms); one JSON line, appended to --out if given.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from secli.core.evaluate import sample_skillset
+from secli.run.run_dir import load_skillset
+
+REACH_SIGMAS = (0.5, 10.0)
+
+
+def grid_cells(states: np.ndarray, low: np.ndarray, high: np.ndarray, bins: int) -> np.ndarray:
+    """Flat grid-cell index of each state [N, D] on `bins` cells per dimension over [low, high]."""
+    scaled = (states - low) / np.maximum(high - low, 1e-12) * bins
+    idx = np.clip(scaled.astype(np.int64), 0, bins - 1)
+    return np.ravel_multi_index(idx.T, (bins,) * states.shape[1])
+
+
+def plugin_entropy(cells: np.ndarray) -> float:
+    """Plug-in entropy (nats) of the empirical distribution over cells."""
+    _, counts = np.unique(cells, return_counts=True)
+    p = counts / counts.sum()
+    return float(-(p * np.log(p)).sum())
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("run_dir")
+    ap.add_argument("--samples", type=int, default=65536)
+    ap.add_argument("--bins", type=int, default=30)
+    ap.add_argument("--out", help="append the JSON line here")
+    args = ap.parse_args()
+    sk = load_skillset(args.run_dir)
+    hp, env, params = sk.cfg.method, sk.compiled.env, sk.compiled.env_params
+    skills = sample_skillset(
+        jax.random.PRNGKey(0),
+        env,
+        params,
+        sk.policy_mean,
+        sk.phi,
+        args.samples,
+        hp.sigma0,
+        hp.skill_dim,
+    ).state_n
+
+    def state_blind(obs: jax.Array, z: jax.Array) -> jax.Array:
+        return jnp.zeros((*obs.shape[:-1], env.action_size))
+
+    reach = [
+        sample_skillset(
+            jax.random.PRNGKey(1 + i),
+            env,
+            params,
+            state_blind,
+            jnp.float32(0.0),
+            args.samples,
+            sigma,
+            hp.skill_dim,
+        ).state_n
+        for i, sigma in enumerate(REACH_SIGMAS)
+    ]
+    skills = np.asarray(skills, np.float64)
+    reach = np.concatenate([np.asarray(r, np.float64) for r in reach])
+    low, high = reach.min(0), reach.max(0)
+    skill_cells = grid_cells(skills, low, high, args.bins)
+    reach_cells = grid_cells(reach, low, high, args.bins)
+    reachable = np.unique(reach_cells)
+    line = {
+        "run_dir": str(args.run_dir),
+        "update": sk.update,
+        "samples": args.samples,
+        "bins": args.bins,
+        "reach_sigmas": list(REACH_SIGMAS),
+        "box_low": low.round(4).tolist(),
+        "box_high": high.round(4).tolist(),
+        "reachable_cells": int(reachable.size),
+        "skill_cells": int(np.unique(skill_cells).size),
+        "fraction_of_reachable": round(float(np.isin(reachable, skill_cells).mean()), 4),
+        "skill_entropy_nats": round(plugin_entropy(skill_cells), 4),
+        "reachable_entropy_nats": round(plugin_entropy(reach_cells), 4),
+        "log_reachable_cells": round(float(np.log(reachable.size)), 4),
+    }
+    print(json.dumps(line), flush=True)
+    if args.out:
+        with open(args.out, "a", encoding="utf-8") as f:
+            f.write(json.dumps(line) + "\n")
+
+
+if __name__ == "__main__":
+    main()
