@@ -20,6 +20,7 @@ from collections import Counter
 
 import jax
 import numpy as np
+from train_eval import append_line
 
 from secli.core.evaluate import evaluate, sample_skillset
 from secli.run.evaluate import eval_settings
@@ -97,10 +98,10 @@ def main() -> None:
             "mi_underlying_nats": round(r.mi_underlying_nats, 4),
             "samples": sk.cfg.eval.samples,
         }
-        print(json.dumps(line), flush=True)
         if args.out:
-            with open(args.out, "a", encoding="utf-8") as f:
-                f.write(json.dumps(line) + "\n")
+            append_line(args.out, line)
+        else:
+            print(json.dumps(line), flush=True)
 
 
 if __name__ == "__main__":

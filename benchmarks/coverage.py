@@ -19,6 +19,7 @@ import json
 import jax
 import jax.numpy as jnp
 import numpy as np
+from train_eval import append_line
 
 from secli.core.evaluate import sample_skillset
 from secli.run.run_dir import load_skillset
@@ -97,10 +98,10 @@ def main() -> None:
         "reachable_entropy_nats": round(plugin_entropy(reach_cells), 4),
         "log_reachable_cells": round(float(np.log(reachable.size)), 4),
     }
-    print(json.dumps(line), flush=True)
     if args.out:
-        with open(args.out, "a", encoding="utf-8") as f:
-            f.write(json.dumps(line) + "\n")
+        append_line(args.out, line)
+    else:
+        print(json.dumps(line), flush=True)
 
 
 if __name__ == "__main__":
