@@ -21,9 +21,10 @@ from types import SimpleNamespace
 from train_eval import append_line, curve_line
 
 from secli.config import load_pipeline
+from secli.run.checkpoint import Checkpoints
 from secli.run.evaluate import evaluate_run
 from secli.run.jsonl import read_records
-from secli.run.run_dir import CONFIG, METRICS, kept_steps
+from secli.run.run_dir import CHECKPOINTS, CONFIG, METRICS
 
 
 def main() -> None:
@@ -42,7 +43,8 @@ def main() -> None:
     args = ap.parse_args()
     cfg = load_pipeline(args.run_dir / CONFIG)
     wall = {0: 0.0} | {r["update"]: r["wall_s"] for r in read_records(args.run_dir / METRICS)}
-    steps = kept_steps(args.run_dir)
+    with Checkpoints(args.run_dir / CHECKPOINTS) as ckpt:
+        steps = ckpt.steps()
     if args.minutes:
         steps = sorted({0, steps[-1]} | {_last_within(steps, wall, 60 * m) for m in args.minutes})
     previous = None

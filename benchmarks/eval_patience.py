@@ -15,12 +15,14 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from pathlib import Path
 
 import jax
 
 from secli.core.evaluate import evaluate
+from secli.run.checkpoint import Checkpoints
 from secli.run.evaluate import eval_settings
-from secli.run.run_dir import kept_steps, load_skillset
+from secli.run.run_dir import CHECKPOINTS, load_skillset
 
 
 def main() -> None:
@@ -31,8 +33,10 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, help="default: the run's eval.repeats")
     ap.add_argument("--out", help="append one JSON line per (checkpoint, patience) here")
     args = ap.parse_args()
+    with Checkpoints(Path(args.run_dir) / CHECKPOINTS) as ckpt:
+        kept = ckpt.steps()
     key = jax.random.split(jax.random.PRNGKey(0))[0]  # secli eval --seed 0
-    for step in args.steps or kept_steps(args.run_dir):
+    for step in args.steps or kept:
         sk = load_skillset(args.run_dir, step)
         hp, env = sk.cfg.method, sk.compiled.env
         base = eval_settings(sk.cfg, env, sk.cfg.eval.samples, args.repeats or sk.cfg.eval.repeats)

@@ -99,11 +99,6 @@ def load_skillset(target: str | Path, step: int | None = None) -> Skillset:
     return Skillset(cfg, run_dir, int(step), compiled, state, phi, pi, policy_mean)
 
 
-def kept_steps(run_dir: str | Path) -> list[int]:
-    """The updates of a run's kept checkpoints (`RUN/checkpoints/<update>`), ascending."""
-    return sorted(int(p.name) for p in (Path(run_dir) / CHECKPOINTS).iterdir() if p.name.isdigit())
-
-
 def _locate(target: Path, step: int | None) -> tuple[Path, int | None]:
     """(run directory, step) of an eval target: a run directory or `RUN/checkpoints/<update>`."""
     if not target.exists():
