@@ -5,9 +5,9 @@
 For each part of each run's metrics.jsonl (log lines split into `--parts` equal parts): the
 first and last logged φ, the mean of the φ critic's slope dĨ/dφ (nats per unit φ, the
 `phi_slope` metric: what f_μ ascends; one update's value per log line, not an average) and the
-share of log lines where it was positive.  A φ
-held at its bound by a slope that keeps pointing outward is a bound that binds; one held by a
-slope that changes sign is at rest.  Used in docs/decisions.md ("φ at its bound").
+share of log lines where it was positive.  A φ held at its bound by a slope that keeps pointing
+outward is a bound that binds; one held by a slope that changes sign is at rest.  Used in
+docs/decisions.md ("A bound that φ reaches binds").
 """
 
 from __future__ import annotations
