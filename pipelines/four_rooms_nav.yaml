@@ -5,7 +5,7 @@
 #
 # The same networks as four_rooms_nav_quick.yaml, trained 16 times longer; the paper-scale sizes
 # are pipelines/four_rooms_nav_accelerator.yaml.
-# Keys left out take their defaults (secli/config.py); docs/decisions.md explains each choice.
+# Keys left out take their defaults (secli/config/); docs/decisions.md explains each choice.
 
 name: four_rooms_nav
 seed: 0

@@ -2,7 +2,7 @@
 #
 #   secli run pipelines/four_rooms_nav_quick.yaml
 #
-# Keys left out take their defaults (secli/config.py); docs/decisions.md explains each choice.
+# Keys left out take their defaults (secli/config/); docs/decisions.md explains each choice.
 
 name: four_rooms_nav_quick
 seed: 0
@@ -35,7 +35,7 @@ visualize:
   skills: 1000                  # skills drawn in h_sn.png
 
 hier_policy:
-  task: reach_offset            # goal in-room offset per episode; success within 0.5 (secli/tasks.py)
+  task: reach_offset            # goal in-room offset per episode; success within 0.5 (secli/core/tasks.py)
   iterations: 80                # x 64 episodes x 8 skills x n = 204 800 primitive steps per agent
   skills_per_episode: 4
 

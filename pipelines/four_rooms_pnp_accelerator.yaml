@@ -2,7 +2,7 @@
 #
 #   secli run pipelines/four_rooms_pnp_accelerator.yaml
 #
-# Keys left out take their defaults (secli/config.py); docs/decisions.md explains each choice the
+# Keys left out take their defaults (secli/config/); docs/decisions.md explains each choice the
 # paper leaves open.  Not benchmarked at these sizes; pipelines/four_rooms_pnp.yaml is sized for a
 # 2-core CPU.
 

@@ -2,7 +2,7 @@
 #
 #   secli run pipelines/mountain_car_quick.yaml
 #
-# Keys left out take their defaults (secli/config.py); docs/decisions.md explains each choice the
+# Keys left out take their defaults (secli/config/); docs/decisions.md explains each choice the
 # paper leaves open.  Measured: 4.46 nats after 5 minutes (seed 0; README "Results").
 
 name: mountain_car_quick

@@ -3,7 +3,7 @@
 #
 #   secli run pipelines/qr_nav_accelerator.yaml
 #
-# Keys left out take their defaults (secli/config.py); docs/decisions.md explains each choice the
+# Keys left out take their defaults (secli/config/); docs/decisions.md explains each choice the
 # paper leaves open.  Never trained to its length on a CPU; the same MLP design at a CPU size
 # read 1.24 nats after 30 minutes (README "Results").
 
