@@ -13,9 +13,11 @@ afterwards.
 Each run trains in `checkpoints/<budget>/<pipeline>[-<tag>][-current]-s<seed>/` and is scored by
 the common protocol (`secli eval`).  Its result is appended to
 `benchmarks/results/<budget>_runs.jsonl` (committed), and `secli report`'s aggregation over every
-line there writes `benchmarks/results/<budget>.{md,json}`.  Resumable, also on a fresh machine: a
-run already recorded is skipped, an evaluated run directory is recorded, a partly trained one
-resumes from its latest checkpoint.  Hours on 2 cores.
+line there writes `benchmarks/results/<budget>.json` and that budget's table in
+`benchmarks/results/table1.md`, which holds one table per budget (`--render` rewrites them and
+trains nothing).  Resumable, also on a fresh machine: a run already recorded is skipped, an
+evaluated run directory is recorded, a partly trained one resumes from its latest checkpoint.
+Hours on 2 cores.
 """
 
 from __future__ import annotations
@@ -70,6 +72,13 @@ BUDGETS = {
         _converged("mountain_car", ["vic"], minutes=20, baseline_every=20000),
     ],
 }
+# The heading of each budget's table in table1.md, in this order.
+TITLES = {
+    "table1": "Table 1 budgets: 5000 updates on the four-rooms domains (quick pipelines), equal"
+    " wall clock on QR",
+    "converged": "Converged budgets: the shipped CPU pipelines to their own length, the eq. 7"
+    " ablation for the same updates, the baselines for 20 or 30 minutes",
+}
 METHODS = ["skillset_empowerment", "current", "vic", "gcrl", "rig"]
 
 
@@ -102,6 +111,23 @@ def _own_schedule(path: Path, overrides: list[str]) -> list[str]:
     return []
 
 
+def write_tables(results: Path) -> str:
+    """Rewrite `results/<budget>.json` and `results/table1.md` (one table per budget) from each
+    budget's recorded runs in `results/<budget>_runs.jsonl`; returns the markdown."""
+    sections = []
+    for budget, title in TITLES.items():
+        runs_file = results / f"{budget}_runs.jsonl"
+        if not runs_file.exists():
+            continue
+        groups = report.aggregate(_read_results(runs_file).values())
+        records = json.dumps(report.to_records(groups), indent=1)
+        (results / f"{budget}.json").write_text(records + "\n", encoding="utf-8")
+        sections.append(f"## {title}\n\n{report.to_markdown(groups)}")
+    markdown = "\n".join(sections)
+    (results / "table1.md").write_text(markdown, encoding="utf-8")
+    return markdown
+
+
 def _read_results(path: Path) -> dict[str, report.RunResult]:
     """The recorded runs, by run directory name (the machine each was finished on dropped)."""
     fields = {f.name for f in dataclasses.fields(report.RunResult)}
@@ -123,7 +149,13 @@ def main() -> None:
     )
     ap.add_argument("--budget", choices=sorted(BUDGETS), default="table1")
     ap.add_argument("--root", type=Path, help="run directories (default: checkpoints/<budget>)")
-    ap.add_argument("--out", type=Path, help="default: benchmarks/results/<budget>")
+    ap.add_argument(
+        "--results",
+        type=Path,
+        default=ROOT / "benchmarks" / "results",
+        help="where the runs files and the tables are (default: benchmarks/results)",
+    )
+    ap.add_argument("--render", action="store_true", help="rewrite the tables; train nothing")
     ap.add_argument(
         "--minutes-scale",
         type=float,
@@ -134,10 +166,9 @@ def main() -> None:
     )
     args = ap.parse_args()
     root = args.root or ROOT / "checkpoints" / args.budget
-    out = args.out or ROOT / "benchmarks" / "results" / args.budget
-    runs_file = out.with_name(f"{out.name}_runs.jsonl")
+    runs_file = args.results / f"{args.budget}_runs.jsonl"
     runs_file.parent.mkdir(parents=True, exist_ok=True)
-    for method, pipeline, overrides, tag in runs(args.budget):
+    for method, pipeline, overrides, tag in [] if args.render else runs(args.budget):
         if args.methods and method not in args.methods:
             continue
         overrides = _scaled(overrides, args.minutes_scale)
@@ -159,11 +190,7 @@ def main() -> None:
                 where = os.path.relpath(run_dir, ROOT)  # no machine-specific prefix in the repo
                 line = {**dataclasses.asdict(result), "run_dir": where}
                 f.write(json.dumps({**line, "machine": describe_machine()}) + "\n")
-    groups = report.aggregate(_read_results(runs_file).values())
-    out.with_suffix(".md").write_text(report.to_markdown(groups), encoding="utf-8")
-    records = report.to_records(groups)
-    out.with_suffix(".json").write_text(json.dumps(records, indent=1) + "\n")
-    print(report.to_markdown(groups))
+    print(write_tables(args.results))
 
 
 if __name__ == "__main__":
