@@ -72,7 +72,7 @@ BUDGETS = {
         _converged("mountain_car", ["vic"], minutes=20, baseline_every=20000),
     ],
 }
-# The heading of each budget's table in table1.md, in this order.
+# The heading of each budget's table in table1.md (every budget of BUDGETS has one).
 TITLES = {
     "table1": "Table 1 budgets: 5000 updates on the four-rooms domains (quick pipelines), equal"
     " wall clock on QR",
@@ -115,14 +115,14 @@ def write_tables(results: Path) -> str:
     """Rewrite `results/<budget>.json` and `results/table1.md` (one table per budget) from each
     budget's recorded runs in `results/<budget>_runs.jsonl`; returns the markdown."""
     sections = []
-    for budget, title in TITLES.items():
+    for budget in BUDGETS:
         runs_file = results / f"{budget}_runs.jsonl"
         if not runs_file.exists():
             continue
         groups = report.aggregate(_read_results(runs_file).values())
         records = json.dumps(report.to_records(groups), indent=1)
         (results / f"{budget}.json").write_text(records + "\n", encoding="utf-8")
-        sections.append(f"## {title}\n\n{report.to_markdown(groups)}")
+        sections.append(f"## {TITLES[budget]}\n\n{report.to_markdown(groups)}")
     markdown = "\n".join(sections)
     (results / "table1.md").write_text(markdown, encoding="utf-8")
     return markdown
