@@ -192,7 +192,10 @@ def vic(results: Path, out: Path) -> None:
     car.plot(xs, ys, "o-", ms=3, color="tab:red", label="VIC, seed 0 (minutes / 1.698)")
     xs, ys = curve(results, "cpu_pipelines.jsonl", "shipped-s0", "mountain_car", x="train_minutes")
     car.plot(xs, ys, "o-", ms=3, color="tab:cyan", label="SE, every coordinate, 25 000 updates")
-    car.axhline(5.05, color="tab:blue", lw=1, ls="-.", label="SE shipped (k = 48), 100 000 updates")
+    shipped = curve(results, "mountain_car_probes.jsonl", "coords48-100k-s0")[1][-1]
+    car.axhline(
+        shipped, color="tab:blue", lw=1, ls="-.", label="SE shipped (k = 48), 100 000 updates"
+    )
     car.set(title="mountain_car, seed 0")
     for ax in axes:
         ax.set(xlabel="training minutes at the reference speed", ylabel="held-out Ĩ (nats)")
