@@ -264,7 +264,7 @@ def table1_qr(results: Path, out: Path) -> None:
         ax.axhline(-0.706, color="k", lw=0.6, ls=":", label="no information (−0.71)")
         ax.set_xticks(range(len(methods)), names)
         ax.set(title=f"{domain}: {budget} minutes of training per run", ylabel="held-out Ĩ (nats)")
-        ax.legend(fontsize=6, loc="center right")
+        ax.legend(fontsize=6, loc="lower left")
     finish(fig, out, "table1_qr.png", "table1_runs.jsonl (the Table 1 budget on QR)")
 
 
