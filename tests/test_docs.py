@@ -1,0 +1,139 @@
+"""What a user reads: the CLI reference matches the program, no development-process talk, links
+resolve.
+
+Process talk is how the software was developed, which a user cannot follow: work sessions
+("session 16"), issue numbers ("#16"), our own goals for a number ("targets", "meets its
+5-minute target", a "target" column), and notes on how the machine was shared while measuring
+("beside .ci/run", "light editing"). The word "target" alone stays allowed: the algorithm has MI
+targets and skills target states (the paper's verb); only its process uses are caught (see
+`PROCESS_TALK`).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import re
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+ROOT = Path(__file__).resolve().parents[1]
+
+PROCESS_TALK: dict[str, re.Pattern[str]] = {
+    "a work session": re.compile(r"\bsessions?\b", re.I),
+    "an issue number": re.compile(r"(?<![\w&/])#\d+\b"),
+    "our own target": re.compile(r"\b(?:our|own|per-seed|\d+-minute)\s+(?:\S+\s+)?targets?\b", re.I),
+    "a target met or missed": re.compile(
+        r"\b(?:meets?|met|miss(?:es|ed)?|misses)\b[^.|\n]{0,40}\btargets?\b"
+        r"|\btargets?\b[^.|\n]{0,20}\b(?:met|missed)\b",
+        re.I,
+    ),
+    "a target figure": re.compile(r"\btargets?\s*(?:of\s*)?[≥>=]|\(targets?\b|\|\s*targets?\s*\|", re.I),
+    "how the machine was shared": re.compile(r"beside\s+`?\.ci/run|light editing", re.I),
+    "a file that is not in the repository": re.compile(r"\b(?:DESIGN|STYLE)\.md\b"),
+}
+
+
+def _user_files() -> list[Path]:
+    """README, the docs, the changelog and the pipelines' comments."""
+    files = [ROOT / "README.md", ROOT / "CHANGELOG.md"]
+    files += sorted((ROOT / "docs").rglob("*.md"))
+    files += sorted((ROOT / "pipelines").glob("*.yaml"))
+    return [f for f in files if f.exists()]
+
+
+def _help_texts() -> dict[str, str]:
+    """`secli --help` and every `secli COMMAND --help`, as a user's terminal shows them."""
+    import typer
+
+    from secli.cli import app
+
+    runner = CliRunner()
+    group = typer.main.get_command(app)
+    texts = {"secli --help": runner.invoke(app, ["--help"], terminal_width=100).output}
+    for name in group.commands:
+        result = runner.invoke(app, [name, "--help"], terminal_width=100)
+        assert result.exit_code == 0, result.output
+        texts[f"secli {name} --help"] = result.output
+    return texts
+
+
+def _process_talk(text: str) -> list[str]:
+    """Each process-talk match in `text` as 'line N: what: the line'."""
+    found = []
+    for n, line in enumerate(text.splitlines(), 1):
+        found += [f"line {n}: {what}: {line.strip()}" for what, pattern in PROCESS_TALK.items()
+                  if pattern.search(line)]
+    return found
+
+
+@pytest.mark.parametrize(
+    "line",
+    [
+        "the decayed seed 0 read 6.11 (session 12, alone)",
+        "as #16's targets ask",
+        "Our own targets are not all met.",
+        "reads 5.51 at 5 minutes (target 5.5)",
+        "seed 1 misses the per-seed target",
+        "| pipeline | updates | target | paper |",
+        "target ≥ 3.9 in 20 minutes",
+        "alternated twice beside `.ci/run`",
+        "the machine otherwise idle but for light editing",
+        "cites DESIGN.md §4",
+        "meets its 5-minute targets",
+    ],
+)
+def test_process_talk_patterns_catch(line: str) -> None:
+    assert _process_talk(line), line
+
+
+@pytest.mark.parametrize(
+    "line",
+    [
+        "the 2|π| candidate rollouts, their posteriors and MI targets",
+        "abstract skills that target in-room offsets wherever the room lottery puts the agent",
+        "a skill lands with a spread of about 0.25 around its goal",
+        "see [the CLI reference](cli.md#secli-eval)",
+        "colour #25B025 and `--set seed=1`",
+        "python -m pytest -q tests/test_docs.py",
+    ],
+)
+def test_process_talk_patterns_spare(line: str) -> None:
+    assert not _process_talk(line), _process_talk(line)
+
+
+def test_no_process_talk_in_what_users_read() -> None:
+    found = [f"{f.relative_to(ROOT)} {hit}" for f in _user_files() for hit in _process_talk(f.read_text())]
+    assert not found, "development-process talk a user cannot follow:\n" + "\n".join(found)
+
+
+def test_no_process_talk_in_help() -> None:
+    found = [f"{cmd}: {hit}" for cmd, text in _help_texts().items() for hit in _process_talk(text)]
+    assert not found, "development-process talk in --help:\n" + "\n".join(found)
+
+
+def test_cli_reference_matches_the_program() -> None:
+    spec = importlib.util.spec_from_file_location("gen_cli", ROOT / "docs" / "_gen_cli.py")
+    assert spec is not None and spec.loader is not None
+    gen_cli = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(gen_cli)
+    assert (ROOT / "docs" / "cli.md").read_text() == gen_cli.render(), (
+        "docs/cli.md is out of date: run python docs/_gen_cli.py"
+    )
+
+
+LINK = re.compile(r"\]\(([^)\s]+)\)")
+
+
+def test_relative_links_resolve() -> None:
+    """Every relative link in README and docs names a file or folder of the repository."""
+    broken = []
+    for f in [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]:
+        for target in LINK.findall(f.read_text()):
+            if re.match(r"[a-z]+:", target) or target.startswith("#"):
+                continue
+            path = (f.parent / target.split("#")[0]).resolve()
+            if not path.exists():
+                broken.append(f"{f.relative_to(ROOT)}: {target}")
+    assert not broken, "links to missing files:\n" + "\n".join(broken)
