@@ -1,5 +1,5 @@
 # Skillset Empowerment on stochastic four-rooms navigation, sized for a laptop-class CPU (about
-# 20 minutes of training on a 2-core machine; README "Results" has what it reaches).
+# 20 minutes of training on a 2-core machine; docs/results.md has what it reaches).
 #
 #   secli run pipelines/four_rooms_nav.yaml
 #

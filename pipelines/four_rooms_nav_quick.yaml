@@ -22,7 +22,7 @@ method:
   actor_lr: 1.0e-4              # Adam on f_lambda (its output layer moves pi ~1e-3 per update)
 
 train:
-  updates: 5000                 # a few minutes on 2 cores (see README for measured ms/update)
+  updates: 5000                 # a few minutes on 2 cores (docs/results.md)
   checkpoint_every: 500
   keep: 3
   log_every: 100

@@ -1,6 +1,6 @@
 # Skillset Empowerment on four_rooms_pnp, sized for a laptop-class CPU: 25 minutes of training
 # measured on a 2-core machine (56 ms per update; 28 at the slowest 62 ms seen), 9.39 / 8.49 /
-# 8.90 nats on seeds 0 / 1 / 2 (README "Results").
+# 8.90 nats on seeds 0 / 1 / 2 (docs/results.md).
 #
 #   secli run pipelines/four_rooms_pnp.yaml
 #

@@ -3,7 +3,7 @@
 #   secli run pipelines/four_rooms_pnp_quick.yaml
 #
 # Keys left out take their defaults (secli/config/); docs/decisions.md explains each choice the
-# paper leaves open.  Measured: 7.66 ± 0.11 nats at 5000 updates (3 seeds; README "Results").
+# paper leaves open.  Measured: 7.66 ± 0.11 nats at 5000 updates (3 seeds; docs/results.md).
 
 name: four_rooms_pnp_quick
 seed: 0

@@ -1,6 +1,6 @@
-# Skillset Empowerment on mountain_car, sized for a laptop-class CPU (100 000 updates: 26.8
-# minutes alone on a 2-core machine on a day the speed reference read F = 1.698, about 16 at
-# F = 1; 5.05, 4.97, 4.79 nats on seeds 0, 1, 2; README "Results").
+# Skillset Empowerment on mountain_car, sized for a laptop-class CPU (100 000 updates: about
+# 16 minutes on a 2-core CPU at 10 ms per update; 5.05, 4.97, 4.79 nats on seeds 0, 1, 2;
+# docs/results.md).
 #
 #   secli run pipelines/mountain_car.yaml
 #
@@ -28,7 +28,7 @@ method:
   coordinates_per_update: 48    # k of |pi| = 193 candidate pairs per update (0: all, the paper)
 
 train:
-  updates: 100000               # about 16 minutes on 2 cores at F = 1 (10 ms per update)
+  updates: 100000               # about 16 minutes on 2 cores (10 ms per update)
   checkpoint_every: 10000
   keep: 3
   log_every: 100

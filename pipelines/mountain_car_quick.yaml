@@ -3,7 +3,8 @@
 #   secli run pipelines/mountain_car_quick.yaml
 #
 # Keys left out take their defaults (secli/config/); docs/decisions.md explains each choice the
-# paper leaves open.  Measured: 4.46 nats after 5 minutes (seed 0; README "Results").
+# paper leaves open.  Measured: 4.46 nats after 5 minutes (seed 0;
+# benchmarks/results/long_runs.jsonl).
 
 name: mountain_car_quick
 seed: 0

@@ -1,5 +1,5 @@
 # Skillset Empowerment on qr_pnp, sized for a laptop-class CPU (about 27 minutes of training on
-# a 2-core machine; README "Results" has what it reaches).
+# a 2-core machine; docs/results.md has what it reaches).
 #
 #   secli run pipelines/qr_pnp.yaml
 #
