@@ -23,13 +23,17 @@ ROOT = Path(__file__).resolve().parents[1]
 PROCESS_TALK: dict[str, re.Pattern[str]] = {
     "a work session": re.compile(r"\bsessions?\b", re.I),
     "an issue number": re.compile(r"(?<![\w&/])#\d+\b"),
-    "our own target": re.compile(r"\b(?:our|own|per-seed|\d+-minute)\s+(?:\S+\s+)?targets?\b", re.I),
+    "our own target": re.compile(
+        r"\b(?:our|own|per-seed|\d+-minute)\s+(?:\S+\s+)?targets?\b", re.I
+    ),
     "a target met or missed": re.compile(
         r"\b(?:meets?|met|miss(?:es|ed)?|misses)\b[^.|\n]{0,40}\btargets?\b"
         r"|\btargets?\b[^.|\n]{0,20}\b(?:met|missed)\b",
         re.I,
     ),
-    "a target figure": re.compile(r"\btargets?\s*(?:of\s*)?[≥>=]|\(targets?\b|\|\s*targets?\s*\|", re.I),
+    "a target figure": re.compile(
+        r"\btargets?\s*(?:of\s*)?[≥>=]|\(targets?\b|\|\s*targets?\s*\|", re.I
+    ),
     "how the machine was shared": re.compile(r"beside\s+`?\.ci/run|light editing", re.I),
     "a file that is not in the repository": re.compile(r"\b(?:DESIGN|STYLE)\.md\b"),
 }
@@ -63,8 +67,11 @@ def _process_talk(text: str) -> list[str]:
     """Each process-talk match in `text` as 'line N: what: the line'."""
     found = []
     for n, line in enumerate(text.splitlines(), 1):
-        found += [f"line {n}: {what}: {line.strip()}" for what, pattern in PROCESS_TALK.items()
-                  if pattern.search(line)]
+        found += [
+            f"line {n}: {what}: {line.strip()}"
+            for what, pattern in PROCESS_TALK.items()
+            if pattern.search(line)
+        ]
     return found
 
 
@@ -104,7 +111,11 @@ def test_process_talk_patterns_spare(line: str) -> None:
 
 
 def test_no_process_talk_in_what_users_read() -> None:
-    found = [f"{f.relative_to(ROOT)} {hit}" for f in _user_files() for hit in _process_talk(f.read_text())]
+    found = [
+        f"{f.relative_to(ROOT)} {hit}"
+        for f in _user_files()
+        for hit in _process_talk(f.read_text())
+    ]
     assert not found, "development-process talk a user cannot follow:\n" + "\n".join(found)
 
 
