@@ -135,16 +135,28 @@ def test_cli_reference_matches_the_program() -> None:
 
 
 LINK = re.compile(r"\]\(([^)\s]+)\)")
+HEADING = re.compile(r"^#{1,6}\s+(.+?)\s*$", re.M)
+
+
+def _anchors(md: Path) -> set[str]:
+    """The anchors GitHub gives the headings of `md`: lower case, punctuation dropped, spaces
+    as hyphens."""
+    text = re.sub(r"```.*?```", "", md.read_text(), flags=re.S)
+    return {re.sub(r"[^\w\- ]", "", h.lower()).replace(" ", "-") for h in HEADING.findall(text)}
 
 
 def test_relative_links_resolve() -> None:
-    """Every relative link in README and docs names a file or folder of the repository."""
+    """Every relative link in README and docs names a file or folder of the repository, and a
+    `#anchor` into a Markdown page names one of its headings."""
     broken = []
     for f in [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]:
-        for target in LINK.findall(f.read_text()):
-            if re.match(r"[a-z]+:", target) or target.startswith("#"):
+        for link in LINK.findall(f.read_text()):
+            if re.match(r"[a-z]+:", link):
                 continue
-            path = (f.parent / target.split("#")[0]).resolve()
+            target, _, anchor = link.partition("#")
+            path = (f.parent / target).resolve() if target else f
             if not path.exists():
-                broken.append(f"{f.relative_to(ROOT)}: {target}")
-    assert not broken, "links to missing files:\n" + "\n".join(broken)
+                broken.append(f"{f.relative_to(ROOT)}: {link}")
+            elif anchor and path.suffix == ".md" and anchor not in _anchors(path):
+                broken.append(f"{f.relative_to(ROOT)}: {link} (no such heading)")
+    assert not broken, "broken links:\n" + "\n".join(broken)
