@@ -4,7 +4,7 @@
 #
 # Keys left out take their defaults (secli/config/); docs/decisions.md explains each choice the
 # paper leaves open.  Measured: 4.46 nats after 5 minutes (seed 0;
-# benchmarks/results/long_runs.jsonl).
+# benchmarks/results/archive/long_runs.jsonl).
 
 name: mountain_car_quick
 seed: 0
