@@ -40,10 +40,11 @@ PROCESS_TALK: dict[str, re.Pattern[str]] = {
 
 
 def _user_files() -> list[Path]:
-    """README, the docs, the changelog and the pipelines' comments."""
+    """README, the docs, the changelog and the pipelines' comments (the examples' too)."""
     files = [ROOT / "README.md", ROOT / "CHANGELOG.md"]
     files += sorted((ROOT / "docs").rglob("*.md"))
     files += sorted((ROOT / "pipelines").glob("*.yaml"))
+    files += sorted((ROOT / "examples").glob("*.yaml"))
     return [f for f in files if f.exists()]
 
 
@@ -160,3 +161,21 @@ def test_relative_links_resolve() -> None:
             elif anchor and path.suffix == ".md" and anchor not in _anchors(path):
                 broken.append(f"{f.relative_to(ROOT)}: {link} (no such heading)")
     assert not broken, "broken links:\n" + "\n".join(broken)
+
+
+DOC_PATH = re.compile(r"(?<![\w/.])docs/[\w./-]*\w\.md\b")
+
+
+def test_pages_named_in_text_exist() -> None:
+    """A `docs/....md` that a page, a pipeline's comments or a `--help` names is in the tree."""
+    texts = {str(f.relative_to(ROOT)): f.read_text() for f in _user_files()}
+    texts.update(_help_texts())
+    missing = sorted(
+        {
+            f"{where}: {m}"
+            for where, text in texts.items()
+            for m in DOC_PATH.findall(text)
+            if not (ROOT / m).exists()
+        }
+    )
+    assert not missing, "pages named but missing:\n" + "\n".join(missing)
