@@ -14,6 +14,7 @@ from __future__ import annotations
 import importlib.util
 import re
 from pathlib import Path
+from typing import Any
 
 import pytest
 from typer.testing import CliRunner
@@ -125,13 +126,21 @@ def test_no_process_talk_in_help() -> None:
     assert not found, "development-process talk in --help:\n" + "\n".join(found)
 
 
-def test_cli_reference_matches_the_program() -> None:
-    spec = importlib.util.spec_from_file_location("gen_cli", ROOT / "docs" / "_gen_cli.py")
+def _generator(name: str) -> Any:
+    """The module docs/`name`.py (the docs folder is not a package)."""
+    spec = importlib.util.spec_from_file_location(name, ROOT / "docs" / f"{name}.py")
     assert spec is not None and spec.loader is not None
-    gen_cli = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(gen_cli)
-    assert (ROOT / "docs" / "cli.md").read_text() == gen_cli.render(), (
-        "docs/cli.md is out of date: run python docs/_gen_cli.py"
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize(
+    "page, generator", [("cli.md", "_gen_cli"), ("pipeline-keys.md", "_gen_keys")]
+)
+def test_generated_reference_matches_the_program(page: str, generator: str) -> None:
+    assert (ROOT / "docs" / page).read_text() == _generator(generator).render(), (
+        f"docs/{page} is out of date: run python docs/{generator}.py"
     )
 
 
