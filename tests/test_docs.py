@@ -188,3 +188,15 @@ def test_pages_named_in_text_exist() -> None:
         }
     )
     assert not missing, "pages named but missing:\n" + "\n".join(missing)
+
+
+def test_no_process_talk_in_figure_titles() -> None:
+    """The shipped figures' titles (`secli visualize` stores each in the PNG's Title chunk)."""
+    from PIL import Image
+
+    found = []
+    for png in sorted((ROOT / "benchmarks" / "results" / "figures").glob("*.png")):
+        with Image.open(png) as image:
+            title = str(image.info.get("Title", ""))
+        found += [f"{png.name} {hit}" for hit in _process_talk(title)]
+    assert not found, "development-process talk in figure titles:\n" + "\n".join(found)
