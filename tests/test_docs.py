@@ -1,12 +1,14 @@
-"""What a user reads: the CLI reference matches the program, no development-process talk, links
-resolve.
+"""What a user reads: the generated references match the program, no development-process talk,
+links and named pages resolve.
 
 Process talk is how the software was developed, which a user cannot follow: work sessions
-("session 16"), issue numbers ("#16"), our own goals for a number ("targets", "meets its
-5-minute target", a "target" column), and notes on how the machine was shared while measuring
-("beside .ci/run", "light editing"). The word "target" alone stays allowed: the algorithm has MI
-targets and skills target states (the paper's verb); only its process uses are caught (see
-`PROCESS_TALK`).
+("session 16"; the word is flagged in any sense, so write "run" or "invocation"), issue numbers
+("#16"), our own goals for a number ("targets", "meets its 5-minute target", a "target" column),
+notes on how the machine was shared while measuring ("beside .ci/run", "light editing") and
+files that are not in the repository (DESIGN.md). The word "target" alone stays allowed: the
+algorithm has MI targets and skills target states (the paper's verb); only its process uses are
+caught (see `PROCESS_TALK`). Scanned: README, CHANGELOG, docs/ (every page, whoever writes it),
+the pipelines' and examples' YAML comments, every `--help` and the shipped figures' titles.
 """
 
 from __future__ import annotations
