@@ -52,7 +52,7 @@ class TrainConfig:
     minutes: float = param(
         0.0,
         "Also stop, with a checkpoint, at the first log line once the run has trained this many"
-        " minutes (its wall_s, all sessions); 0: no time limit.",
+        " minutes (its wall_s, summed over a run and its resumptions); 0: no time limit.",
         ge=0,
     )
     tensorboard: bool = param(
