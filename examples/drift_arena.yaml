@@ -2,6 +2,9 @@
 # paper's domains), sized for a 2-core CPU (minutes; README "Bring your own environment"):
 #
 #   PYTHONPATH=examples secli run examples/drift_arena.yaml
+#
+# The same budget for a baseline (docs/compare-methods.md): `--set method.id=vic` trains VIC with
+# its own defaults for the same train.minutes, in checkpoints/drift_arena_vic/seed-0/.
 
 name: drift_arena
 seed: 0
@@ -19,7 +22,8 @@ method:
   actor_lr: 3.0e-4
 
 train:
-  updates: 3000
+  updates: 3000                 # Skillset Empowerment's length (its actor rates decay over it)
+  minutes: 3                    # the budget a switched-in method gets (3000 updates: ~2.5 min)
   checkpoint_every: 500
   log_every: 100
 

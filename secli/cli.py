@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import typer
+import typer.core
 
 from secli.errors import UserError
 
@@ -27,9 +28,43 @@ app = typer.Typer(
     name="secli",
     help="Skillset Empowerment research toolkit: validate, train and evaluate pipelines.",
     no_args_is_help=True,
-    add_completion=False,
     pretty_exceptions_enable=False,
 )
+
+# Typer 0.29's rich help prints `<bool>` beside a flag, which takes no value: show none.
+_display_type_rich = typer.core.TyperOption.display_type_rich
+typer.core.TyperOption.display_type_rich = lambda self, ctx: (  # type: ignore[method-assign]
+    None if self.is_flag and self.metavar is None else _display_type_rich(self, ctx)
+)
+
+
+def _version(show: bool) -> None:
+    """Print secli's version and JAX's (from the installed metadata: no import) and exit."""
+    if not show:
+        return
+    from importlib.metadata import PackageNotFoundError, version
+
+    def installed(dist: str) -> str:
+        try:
+            return version(dist)
+        except PackageNotFoundError:
+            return "not installed"
+
+    typer.echo(f"secli {installed('secli')} (jax {installed('jax')})")
+    raise typer.Exit()
+
+
+@app.callback()
+def _main(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version", callback=_version, is_eager=True, help="Print the version and exit."
+        ),
+    ] = False,
+) -> None:
+    """Skillset Empowerment research toolkit: validate, train and evaluate pipelines."""
+
 
 PipelineArg = Annotated[Path, typer.Argument(help="Pipeline YAML file.", show_default=False)]
 SetOpt = Annotated[
@@ -44,7 +79,30 @@ SetOpt = Annotated[
 ]
 RunDirOpt = Annotated[
     Path | None,
-    typer.Option(help=r"Run directory \[default: checkpoints/<name>/].", show_default=False),
+    typer.Option(
+        help=r"Run directory (what --resume continues) \[default: checkpoints/<name>/seed-<S>/].",
+        show_default=False,
+    ),
+]
+SeedOpt = Annotated[
+    int | None,
+    typer.Option(
+        min=0,
+        help=r"Master random seed, the same as --set seed=S (not both) \[default: the file's].",
+        show_default=False,
+    ),
+]
+JsonOpt = Annotated[
+    bool, typer.Option("--json", help="Print the result as JSON on stdout instead of a table.")
+]
+OutFilesOpt = Annotated[
+    list[Path] | None,
+    typer.Option(
+        "--out",
+        metavar="FILE",
+        help="Also write the result to FILE: JSON if it ends in .json, else markdown. Repeatable.",
+        show_default=False,
+    ),
 ]
 ResumeOpt = Annotated[
     bool,
@@ -128,6 +186,7 @@ def envs() -> None:
 def validate(
     pipeline: PipelineArg,
     overrides: SetOpt = None,
+    seed: SeedOpt = None,
     print_config: Annotated[
         bool, typer.Option("--print", help="Print the fully resolved config as YAML to stdout.")
     ] = False,
@@ -138,9 +197,9 @@ def validate(
 
     Example: secli validate pipelines/four_rooms_nav.yaml --set train.updates=10 --print
     """
-    from secli.config import dump_yaml, load_pipeline
+    from secli.config import dump_yaml
 
-    cfg = load_pipeline(pipeline, overrides or [])
+    cfg, _ = _load(pipeline, overrides, seed)
     ok = f"OK {pipeline}: name={cfg.name} env={cfg.env.id} method={cfg.method.id}"
     if print_config:
         typer.echo(dump_yaml(cfg), nl=False)
@@ -151,6 +210,7 @@ def validate(
 def train(
     pipeline: PipelineArg,
     overrides: SetOpt = None,
+    seed: SeedOpt = None,
     run_dir: RunDirOpt = None,
     resume: ResumeOpt = False,
     force: ForceOpt = False,
@@ -172,7 +232,8 @@ def train(
 ) -> None:
     """Train a pipeline's skillset into a run directory.
 
-    The run directory gets config.yaml, metrics.jsonl and checkpoints/.
+    The run directory (by default checkpoints/<name>/seed-<S>/, one per
+    seed) gets config.yaml, metrics.jsonl and checkpoints/.
     Checkpoints: update 0, every train.checkpoint_every updates and the last
     (the latest train.keep are kept, and update 0).  Ctrl-C saves one and
     exits 130; --resume then continues exactly where the run stopped.  A NaN
@@ -180,7 +241,7 @@ def train(
     A multi-host run (--coordinator) needs train.devices=auto and a run
     directory every host sees; process 0 writes the files.
 
-    Example: secli train pipelines/four_rooms_nav.yaml --set train.updates=100
+    Example: secli train pipelines/four_rooms_nav.yaml --seed 1 --set train.updates=100
     """
     if coordinator is not None:
         from secli.run import distributed
@@ -188,11 +249,10 @@ def train(
         distributed.initialize(coordinator, num_processes, process_id)
     elif num_processes != 1 or process_id != 0:
         raise UserError("--num-processes and --process-id need --coordinator HOST:PORT")
-    from secli.config import load_pipeline
     from secli.run.run_dir import default_run_dir
     from secli.run.train import train
 
-    cfg = load_pipeline(pipeline, overrides or [])
+    cfg, overrides = _load(pipeline, overrides, seed)
     run_dir = run_dir or default_run_dir(cfg)
     with _on_interrupt("train", pipeline, overrides, run_dir):
         result = train(cfg, run_dir, resume=resume, force=force)
@@ -246,7 +306,7 @@ def eval_(
         int, typer.Option(min=1, help="Rollouts K of each of them in rep_state_n.")
     ] = 32,
 ) -> None:
-    """Measure a checkpoint's skillset size in nats (held-out; DESIGN.md §4).
+    """Measure a checkpoint's skillset size in nats (held-out; docs/evaluation.md).
 
     Reports Ĩ(Z; S_n) as mean ± stderr over repeats, e^Ĩ, φ, H(Z), the
     training-time bound and the estimator's no-information reading, and
@@ -257,7 +317,7 @@ def eval_(
     skills; rep_z [M, d], rep_state_n [M, K, underlying]: M = --rep-skills
     skills rolled out K = --rep-rollouts times each; phi, mi_nats: scalars.
 
-    Example: secli eval checkpoints/four_rooms_nav --step 500 --json
+    Example: secli eval checkpoints/four_rooms_nav/seed-0 --step 500 --json
     """
     import json
 
@@ -313,7 +373,7 @@ def visualize(
     domains: observations along one skill) and before_after.png (update 0 vs
     now).  Prints the paths written.
 
-    Example: secli visualize checkpoints/four_rooms_nav_quick --untrained
+    Example: secli visualize checkpoints/four_rooms_nav_quick/seed-0 --untrained
     """
     from secli.run.visualize import visualize_run
 
@@ -356,7 +416,7 @@ def hier_policy(
     (final success rates and returns, training curves), curves.png and the
     agents' parameters (orbax) into the output folder.
 
-    Example: secli hier-policy checkpoints/four_rooms_nav_quick --task reach_offset
+    Example: secli hier-policy checkpoints/four_rooms_nav_quick/seed-0 --task reach_offset
     """
     from secli.run.hier_policy import hier_policy_run
 
@@ -367,19 +427,19 @@ def hier_policy(
 def run(
     pipeline: PipelineArg,
     overrides: SetOpt = None,
+    seed: SeedOpt = None,
     run_dir: RunDirOpt = None,
     resume: ResumeOpt = False,
     force: ForceOpt = False,
 ) -> None:
     """Run the stages the pipeline lists (`stages:`), in order, in one run directory.
 
-    Example: secli run pipelines/four_rooms_nav_smoke.yaml --force
+    Example: secli run pipelines/four_rooms_nav_smoke.yaml --seed 1
     """
-    from secli.config import load_pipeline
     from secli.run.pipeline import run_pipeline
     from secli.run.run_dir import default_run_dir
 
-    cfg = load_pipeline(pipeline, overrides or [])
+    cfg, overrides = _load(pipeline, overrides, seed)
     run_dir = run_dir or default_run_dir(cfg)
 
     def report(stage: str, result: Any) -> None:
@@ -399,16 +459,8 @@ def report(
             show_default=False,
         ),
     ],
-    markdown: Annotated[
-        Path | None,
-        typer.Option(metavar="FILE", help="Also write the table as markdown.", show_default=False),
-    ] = None,
-    json_file: Annotated[
-        Path | None,
-        typer.Option(
-            "--json", metavar="FILE", help="Also write the groups as JSON.", show_default=False
-        ),
-    ] = None,
+    out: OutFilesOpt = None,
+    json_output: JsonOpt = False,
 ) -> None:
     """Tabulate evaluated runs like the paper's Table 1: Ĩ in nats per domain and method.
 
@@ -418,8 +470,10 @@ def report(
     method (method.id; `skillset_empowerment (current)` for posterior:
     current): mean ± sample std over runs (seeds), the paper's figure in
     brackets, then per domain the no-information reading and mean updates.
+    --json prints the groups as JSON instead; --out writes the table (FILE.md)
+    or the JSON (FILE.json).
 
-    Example: secli report checkpoints/ --markdown table1.md --json table1.json
+    Example: secli report checkpoints/ --out table1.md --out table1.json
     """
     import json
 
@@ -428,14 +482,31 @@ def report(
     from secli.run import report as rp
 
     groups = rp.aggregate(rp.collect(run_dirs))
-    console = Console()
-    console.print(rp.to_table(groups))
-    for line in rp.notes(groups):
-        console.print(line, markup=False, highlight=False)
-    if markdown is not None:
-        markdown.write_text(rp.to_markdown(groups), encoding="utf-8")
-    if json_file is not None:
-        json_file.write_text(json.dumps(rp.to_records(groups), indent=2) + "\n", encoding="utf-8")
+    as_json = json.dumps(rp.to_records(groups), indent=2) + "\n"
+    if json_output:
+        typer.echo(as_json, nl=False)
+    else:
+        console = Console()
+        console.print(rp.to_table(groups))
+        for line in rp.notes(groups):
+            console.print(line, markup=False, highlight=False)
+    for path in out or []:
+        path.write_text(as_json if _is_json(path) else rp.to_markdown(groups), encoding="utf-8")
+
+
+def _load(pipeline: Path, overrides: list[str] | None, seed: int | None = None) -> tuple[Any, list]:
+    """(the validated config, the overrides with --seed as one more `seed=S`); the notice of a
+    method switched by --set goes to stderr."""
+    from secli.config import load_pipeline
+
+    overrides = list(overrides or [])
+    if seed is not None:
+        given = [o for o in overrides if o.partition("=")[0].strip() == "seed"]
+        if given:
+            raise UserError(f"--seed {seed} and --set {given[-1]} both give the seed; give one")
+        overrides.append(f"seed={seed}")
+    note = lambda line: typer.echo(f"secli: note: {line}", err=True)  # noqa: E731
+    return load_pipeline(pipeline, overrides, note=note), overrides
 
 
 @contextlib.contextmanager
@@ -518,19 +589,17 @@ def bench(
         ),
     ] = None,
     repeats: Annotated[int, typer.Option(min=1, help="Timed updates per setting.")] = 5,
-    json_file: Annotated[
-        Path | None,
-        typer.Option(
-            "--json", metavar="FILE", help="Also write the result as JSON.", show_default=False
-        ),
-    ] = None,
+    out: OutFilesOpt = None,
+    json_output: JsonOpt = False,
 ) -> None:
     """Time one training update at several policy sizes and device counts.
 
     Prints the compile time, the median ms per update of --repeats updates,
     the time and |π| ratios against the smallest size, and (Skillset
     Empowerment) the update's FLOP/s against this machine's measured
-    float32 matmul throughput.  Run it alone on the machine.
+    float32 matmul throughput (a markdown table; --json: the result as
+    JSON; --out: also write it, FILE.md or FILE.json).  Run it alone on the
+    machine.
 
     Example: secli bench pipelines/four_rooms_nav_quick.yaml --sizes 1 --sizes 4
     """
@@ -545,9 +614,18 @@ def bench(
     result = run_bench(
         str(pipeline), overrides or [], sizes or [1, 2, 4], counts, repeats, log=lambda r: None
     )
-    typer.echo(to_markdown(result))
-    if json_file is not None:
-        json_file.write_text(json.dumps(result, indent=1) + "\n", encoding="utf-8")
+    as_json = json.dumps(result, indent=1) + "\n"
+    if json_output:
+        typer.echo(as_json, nl=False)
+    else:
+        typer.echo(to_markdown(result))
+    for path in out or []:
+        path.write_text(as_json if _is_json(path) else to_markdown(result), encoding="utf-8")
+
+
+def _is_json(path: Path) -> bool:
+    """Whether an --out FILE is written as JSON (FILE.json) rather than markdown."""
+    return path.suffix.lower() == ".json"
 
 
 def _print_figures(paths: list[Path]) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 import yaml
@@ -114,7 +115,7 @@ def test_help_imports_no_jax() -> None:
     check = (
         "import sys\n"
         "from secli.cli import main\n"
-        "for args in (['--help'], ['train', '--help'], ['eval', '--help']):\n"
+        "for args in (['--help'], ['train', '--help'], ['eval', '--help'], ['--version']):\n"
         "    try:\n"
         "        main(args)\n"
         "    except SystemExit as e:\n"
@@ -158,3 +159,154 @@ def test_bare_secli_prints_the_help(capsys) -> None:
         main([])
     assert exit_info.value.code == 2
     assert "Commands" in capsys.readouterr().out
+
+
+# ------------------------------------------------------------ conventions: one name, one meaning
+
+
+def _options() -> dict[str, dict[str, bool]]:
+    """Option name -> {command: whether it is a flag}, over every command of the app."""
+    import typer.main
+
+    group = typer.main.get_command(app)
+    found: dict[str, dict[str, bool]] = {}
+    for name, cmd in [("secli", group), *group.commands.items()]:
+        for param in cmd.params:
+            for opt in getattr(param, "opts", []):
+                if opt.startswith("--"):
+                    found.setdefault(opt, {})[name] = bool(getattr(param, "is_flag", False))
+    return found
+
+
+def test_each_option_name_has_one_meaning() -> None:
+    """A name is a flag on every command or on none, `--json` is the print-JSON flag, and every
+    file or folder a command writes is `--out` (the retired `--markdown` is gone)."""
+    options = _options()
+    mixed = {opt: cmds for opt, cmds in options.items() if len(set(cmds.values())) > 1}
+    assert not mixed, mixed
+    assert set(options["--json"]) == {"eval", "report", "bench"}
+    assert all(options["--json"].values())
+    assert set(options["--out"]) == {"visualize", "hier-policy", "report", "bench"}
+    assert "--markdown" not in options
+    seeded = {"train", "run", "validate", "eval", "visualize", "hier-policy"}
+    assert seeded <= set(options["--seed"])
+
+
+def test_help_shows_flags_without_a_value(runner) -> None:
+    result = runner.invoke(app, ["eval", "--help"], env={"COLUMNS": "200"})
+    assert result.exit_code == 0
+    lines = result.stdout.splitlines()
+    rows = [line for line in lines if line.startswith(("│ --json ", "│ --help "))]
+    assert len(rows) == 2 and not any("<bool>" in row for row in rows), rows
+    assert "<int" in result.stdout  # options that take a value still show its type
+    assert "DESIGN.md" not in result.stdout and "docs/evaluation.md" in result.stdout
+
+
+def test_version_is_fast_and_names_jax(capsys) -> None:
+    from importlib.metadata import version
+
+    from secli.cli import main
+
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--version"])
+    assert exit_info.value.code == 0
+    assert capsys.readouterr().out == f"secli {version('secli')} (jax {version('jax')})\n"
+
+
+def test_shell_completion_is_available(runner) -> None:
+    result = runner.invoke(app, ["--show-completion", "bash"])
+    assert result.exit_code == 0, result.output
+    assert "complete" in result.stdout and "_SECLI_COMPLETE" in result.stdout.upper()
+
+
+# --------------------------------------------------------------------------- seeds, run directories
+
+
+@pytest.fixture
+def trained(monkeypatch, tmp_path: Path) -> list[tuple[Any, Path]]:
+    """`secli train` / `secli run` with training replaced by recording (config, run dir), in a
+    fresh working directory."""
+    import secli.run.pipeline
+    import secli.run.train
+
+    calls: list[tuple[Any, Path]] = []
+    monkeypatch.chdir(tmp_path)
+    record = lambda cfg, run_dir, **kw: calls.append((cfg, run_dir))  # noqa: E731
+    monkeypatch.setattr(secli.run.train, "train", record)
+    monkeypatch.setattr(secli.run.pipeline, "run_pipeline", record)
+    monkeypatch.setattr("secli.cli._print_train", lambda result: None)
+    return calls
+
+
+SMOKE = EXAMPLE.with_name("four_rooms_nav_smoke.yaml")
+
+
+@pytest.mark.parametrize("command", ["train", "run"])
+def test_two_seeds_get_two_run_directories(runner, trained, command: str) -> None:
+    for args in (["--seed", "3"], ["--set", "seed=4"], []):
+        result = runner.invoke(app, [command, str(SMOKE), *args])
+        assert result.exit_code == 0, result.output
+    assert [(cfg.seed, str(run_dir)) for cfg, run_dir in trained] == [
+        (3, "checkpoints/four_rooms_nav_smoke/seed-3"),
+        (4, "checkpoints/four_rooms_nav_smoke/seed-4"),
+        (0, "checkpoints/four_rooms_nav_smoke/seed-0"),
+    ]
+
+
+def test_an_explicit_run_directory_is_used_as_given(runner, trained) -> None:
+    """A run directory of the old layout, checkpoints/<name>/, still works when named."""
+    result = runner.invoke(app, ["train", str(SMOKE), "--seed", "1", "--run-dir", "checkpoints/x"])
+    assert result.exit_code == 0, result.output
+    [(cfg, run_dir)] = trained
+    assert (cfg.seed, run_dir) == (1, Path("checkpoints/x"))
+
+
+@pytest.mark.parametrize("command", ["train", "run", "validate"])
+def test_seed_given_twice_is_refused_in_one_line(runner, trained, command: str) -> None:
+    result = runner.invoke(app, [command, str(SMOKE), "--seed", "1", "--set", "seed=2"])
+    assert result.exit_code == 2
+    assert result.stderr.splitlines() == [
+        "secli: error: --seed 1 and --set seed=2 both give the seed; give one"
+    ]
+    assert trained == []
+
+
+def test_a_method_switch_is_noted_on_stderr(runner) -> None:
+    result = runner.invoke(app, ["validate", str(SMOKE), "--set", "method.id=vic"])
+    assert result.exit_code == 0, result.output
+    assert result.stdout.startswith("OK ") and "name=four_rooms_nav_smoke_vic" in result.stdout
+    [note] = result.stderr.splitlines()
+    assert note.startswith("secli: note: method.id skillset_empowerment -> vic: ")
+    assert "train.updates=20 was chosen for skillset_empowerment" in note
+
+
+# ----------------------------------------------------------------------------- report outputs
+
+
+def _evaluated(root: Path, name: str, seed: int, mi: float) -> Path:
+    """A fake evaluated run in the default layout: root/<name>/seed-<seed>/."""
+    import json
+
+    run_dir = root / name / f"seed-{seed}"
+    run_dir.mkdir(parents=True)
+    cfg = {"name": name, "seed": seed, "env": {"id": "four_rooms_nav"}, "method": {"id": "vic"}}
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(cfg))
+    record = {"update": 10, "mi_nats": mi, "no_information_nats": -1.0}
+    (run_dir / "eval.jsonl").write_text(json.dumps(record) + "\n")
+    return run_dir
+
+
+def test_report_reads_the_seed_layout_and_prints_json(runner, tmp_path: Path) -> None:
+    import json
+
+    _evaluated(tmp_path / "checkpoints", "v", 0, 5.0)
+    _evaluated(tmp_path / "checkpoints", "v", 1, 6.0)
+    for root in ("checkpoints", "checkpoints/v"):  # a folder of run folders, or of those
+        out = tmp_path / "t.json"
+        args = ["report", str(tmp_path / root), "--json", "--out", str(out), "--out", f"{out}.md"]
+        result = runner.invoke(app, args)
+        assert result.exit_code == 0, result.output
+        [group] = json.loads(result.stdout)
+        assert (group["method"], group["runs"], group["mean"]) == ("vic", 2, 5.5)
+        assert json.loads(out.read_text()) == [group]
+        assert "| four_rooms_nav |" in Path(f"{out}.md").read_text()

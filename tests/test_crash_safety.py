@@ -312,7 +312,7 @@ def test_a_full_disk_is_one_line(runner, tmp_path: Path, reference: Path) -> Non
         runner.invoke(app, ["eval", str(run_dir), "--samples", "64", "--repeats", "1"]).exit_code
         == 0
     )
-    result = runner.invoke(app, ["report", str(run_dir), "--markdown", "/dev/full"])
+    result = runner.invoke(app, ["report", str(run_dir), "--out", "/dev/full"])
     assert result.exit_code == 2, result.output
     [line] = result.stderr.splitlines()
     assert line.startswith("secli: error: ") and "No space left on device" in line

@@ -86,7 +86,7 @@ def test_markdown_and_json_files(runner, tmp_path: Path) -> None:
     runs = [_run(tmp_path / "ckpt", name, seed, [(50, mi)]) for name, seed, mi in [("a", 0, 5.0)]]
     runs.append(_run(tmp_path / "ckpt", "b", 1, [(50, 6.0)]))
     md, js = tmp_path / "t.md", tmp_path / "t.json"
-    args = ["report", *map(str, runs), "--markdown", str(md), "--json", str(js)]
+    args = ["report", *map(str, runs), "--out", str(md), "--out", str(js)]
     result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
     assert "5.50 ± 0.71 (2)" in result.stdout and "5.1 ± 0.3" in result.stdout

@@ -128,7 +128,7 @@ def test_bench_times_sizes_and_device_counts(tmp_path: Path) -> None:
         from secli.cli import app
 
         args = ["bench", "pipelines/four_rooms_nav_smoke.yaml", "--sizes", "1", "--sizes", "2",
-                "--repeats", "2", "--json", "{tmp_path}/b.json"]
+                "--repeats", "2", "--out", "{tmp_path}/b.json"]
         result = CliRunner().invoke(app, args)
         assert result.exit_code == 0, result.output
         rows = json.load(open("{tmp_path}/b.json"))["rows"]

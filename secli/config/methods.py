@@ -3,6 +3,12 @@ algorithm class, whether it shards and what it needs from an environment.
 
 Adding a method is one dataclass here, with its `id`, `algorithm` ("module:Class", imported on
 first use) and capabilities, plus an entry in `METHODS`.  No JAX is imported by this module.
+
+Each dataclass's defaults are that method's own tuned settings (e.g. VIC's swept `policy_lr`):
+`--set method.id=X` on a pipeline written for another method drops the file's `method:` keys, so
+X trains with these.  The training budget is not a method setting: a comparison across methods
+is fair at equal wall clock, the same `train.minutes` for each (`secli.config.validate` notes a
+method switch that keeps an update budget chosen for another method).
 """
 
 from __future__ import annotations
@@ -201,6 +207,12 @@ class VICConfig(_PPOSkillsConfig):
     id = "vic"
     algorithm = "secli.algos.vic:VIC"
 
+    policy_lr: float = param(
+        1e-3,
+        "PPO Adam learning rate of the policy and value MLPs (VIC's rate, swept on"
+        " four_rooms_nav; the other PPO-trained methods default to 3e-4).",
+        gt=0,
+    )
     phi: float = param(0.0, "Fixed phi (log half-side of the skill cube).")
     posterior_hidden: tuple[int, ...] = param(
         (64, 64), "Hidden widths of the posterior MLP q_psi.", ge=1

@@ -20,7 +20,7 @@ import operator
 import re
 import reprlib
 import typing
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -76,8 +76,11 @@ def _cross_section_problems(cfg: PipelineConfig) -> Iterator[tuple[str, str]]:
         yield "hier_policy.task", f"no task {cfg.hier_policy.task!r} for env {cfg.env.id}; {known}"
 
 
-def load_pipeline(path: str | Path, overrides: Iterable[str] = ()) -> PipelineConfig:
-    """Read, override (`KEY=VALUE` strings, as given to `--set`) and validate a pipeline file."""
+def load_pipeline(
+    path: str | Path, overrides: Iterable[str] = (), note: Callable[[str], None] | None = None
+) -> PipelineConfig:
+    """Read, override (`KEY=VALUE` strings, as given to `--set`) and validate a pipeline file;
+    `note` receives one line per notice (see `config_from_dict`)."""
     source = str(path)
     try:
         text = Path(path).read_text(encoding="utf-8")
@@ -91,20 +94,74 @@ def load_pipeline(path: str | Path, overrides: Iterable[str] = ()) -> PipelineCo
         raise UserError(f"{source}: {_yaml_problem(e)}") from e
     if data is None:
         raise UserError(f"{source}: file is empty; expected a mapping with name, env, method")
-    return config_from_dict(data, source, overrides)
+    return config_from_dict(data, source, overrides, note)
 
 
 def config_from_dict(
-    data: Any, source: str = "<dict>", overrides: Iterable[str] = ()
+    data: Any,
+    source: str = "<dict>",
+    overrides: Iterable[str] = (),
+    note: Callable[[str], None] | None = None,
 ) -> PipelineConfig:
-    """Validate plain data (a parsed pipeline, or a run's saved config) into a `PipelineConfig`."""
+    """Validate plain data (a parsed pipeline, or a run's saved config) into a `PipelineConfig`.
+
+    An override that switches `method.id` away from the file's method gives the new method its
+    own defaults (the file's `method:` keys are dropped) and a fair budget: with `train.minutes`
+    set, that wall clock (the file's `train.updates`, chosen for the other method, is lifted
+    unless given with --set too).  The run is renamed `<name>_<new id>` unless `name` is set too,
+    so the two methods' runs never share a run directory; `note` gets one line saying all this.
+    """
     validator = _Validator(source)
     data = copy.deepcopy(validator.mapping(data, ""))
-    validator.overridden = _apply_overrides(data, overrides, source)
+    keys, switched_from = _apply_overrides(data, overrides, source)
+    validator.overridden = keys
+    renamed = switched_from is not None and "name" not in keys and isinstance(data.get("name"), str)
+    if renamed:
+        data["name"] = f"{data['name']}_{data['method']['id']}"
     cfg = validator.build(PipelineConfig, data, "")
     for name, message in _cross_section_problems(cfg):
         raise validator.fail(name, message)
+    if switched_from is None:
+        return cfg
+    file_updates = cfg.train.updates
+    lifted = cfg.train.minutes > 0 and "train.updates" not in keys
+    if lifted:
+        cfg = dataclasses.replace(cfg, train=dataclasses.replace(cfg.train, updates=NO_CAP))
+    if note is not None:
+        note(_switch_note(cfg, switched_from, keys, renamed, file_updates, lifted))
     return cfg
+
+
+NO_CAP = 100_000_000
+"""The `train.updates` of a run whose budget is its `train.minutes` alone."""
+
+
+def _switch_note(
+    cfg: PipelineConfig, old: str, keys: Sequence[str], renamed: bool, updates: int, lifted: bool
+) -> str:
+    """The one-line notice of a --set that switched method.id from `old` to `cfg.method.id`."""
+    new = cfg.method.id
+    line = f"method.id {old} -> {new}: {new} trains with its own defaults, not the file's method"
+    line += " keys (`secli validate --print` shows them)"
+    if renamed:
+        line += f"; the run is named {cfg.name}"
+    if lifted:
+        line += (
+            f"; its budget is train.minutes={cfg.train.minutes:g}, as {old}'s (the file's"
+            f" train.updates={updates}, chosen for {old}, is lifted)"
+        )
+        if getattr(cfg.method, "actor_lr_decay", None) == "updates":
+            line += (
+                f"; {new}'s actor rates decay over train.updates, so give it --set"
+                " train.updates=N too (its length in that time)"
+            )
+    elif "train.updates" not in keys:
+        line += (
+            f"; train.updates={updates} was chosen for {old}: to compare methods at equal wall"
+            " clock give each the same --set train.minutes=M and a train.updates it will not"
+            " reach"
+        )
+    return line
 
 
 def config_to_dict(cfg: PipelineConfig) -> dict[str, Any]:
@@ -139,12 +196,17 @@ def _plain(value: Any) -> Any:
     return value
 
 
-def _apply_overrides(data: dict, overrides: Iterable[str], source: str) -> tuple[str, ...]:
-    """Apply `KEY=VALUE` overrides to `data` in place; returns the keys set.
+def _apply_overrides(
+    data: dict, overrides: Iterable[str], source: str
+) -> tuple[tuple[str, ...], str | None]:
+    """Apply `KEY=VALUE` overrides to `data` in place; returns the keys set, and the file's
+    `method.id` if they switched it to another method (else None).
 
     Setting `env.id` or `method.id` to a new id drops that section's other keys unless they were
     also given with --set: they were written for the old id.
     """
+    method = data.get("method")
+    file_method = method.get("id") if isinstance(method, dict) else None
     keys = []
     for item in overrides:
         key, eq, text = item.partition("=")
@@ -168,7 +230,10 @@ def _apply_overrides(data: dict, overrides: Iterable[str], source: str) -> tuple
             node = data[parts[0]] = {k: v for k, v in node.items() if f"{parts[0]}.{k}" in keys}
         node[parts[-1]] = value
         keys.append(".".join(parts))
-    return tuple(keys)
+    method = data.get("method")
+    now = method.get("id") if isinstance(method, dict) else None
+    switched = isinstance(file_method, str) and now != file_method and now in METHODS
+    return tuple(keys), file_method if switched else None
 
 
 class _Validator:

@@ -88,13 +88,16 @@ class Group:
 
 
 def run_dirs(paths: Iterable[Path]) -> list[Path]:
-    """The run directories among `paths`: a path with a config.yaml, or else the immediate
-    subdirectories of it that have one (a `checkpoints/`-style parent); duplicates dropped."""
+    """The run directories among `paths`: a path with a config.yaml, or else the subdirectories
+    of it, or of its subdirectories, that have one (`checkpoints/` or `checkpoints/<name>/` of
+    the default layout `checkpoints/<name>/seed-<S>/`); duplicates dropped."""
     found: dict[Path, Path] = {}
     for path in paths:
         dirs = [path] if (path / "config.yaml").is_file() else []
         if not dirs and path.is_dir():
-            dirs = sorted(p for p in path.iterdir() if (p / "config.yaml").is_file())
+            dirs = sorted(p.parent for p in path.glob("*/config.yaml"))
+            nested = path.glob("*/*/config.yaml")
+            dirs += sorted(p.parent for p in nested if p.parent.parent not in dirs)
         if not dirs:
             raise UserError(
                 f"{path}: not a run directory (no config.yaml in it or its subdirectories);"

@@ -33,8 +33,9 @@ RESUMABLE_SECTIONS = ("train", "eval", "visualize", "hier_policy", "stages")
 
 
 def default_run_dir(cfg: PipelineConfig) -> Path:
-    """`checkpoints/<name>`, relative to the working directory."""
-    return Path("checkpoints") / cfg.name
+    """`checkpoints/<name>/seed-<seed>`, relative to the working directory: two seeds of one
+    pipeline never share a run directory (a directory given explicitly is used as it is)."""
+    return Path("checkpoints") / cfg.name / f"seed-{cfg.seed}"
 
 
 def read_run_config(run_dir: Path) -> PipelineConfig:
