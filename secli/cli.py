@@ -147,8 +147,11 @@ def command(fn: Callable[..., Any] | None = None, *, name: str | None = None) ->
 
 @command
 def envs() -> None:
-    """List the environments: sizes, action type, default skill horizon n, what is random, and
-    where each comes from (built-in, registered, an installed entry point).
+    """List the environments: sizes, actions, skill horizon n, what is random, where from.
+
+    One row per environment: observation and underlying sizes, action type,
+    the default skill horizon n, what is random, and where it comes from
+    (built-in, registered, an installed entry point).
 
     Example: secli envs
     """
@@ -455,7 +458,8 @@ def report(
     run_dirs: Annotated[
         list[Path],
         typer.Argument(
-            help="Evaluated run directories, or folders of them (e.g. checkpoints/).",
+            help="Evaluated run directories, or folders of them (e.g. checkpoints/ or"
+            " checkpoints/<name>/).",
             show_default=False,
         ),
     ],
@@ -465,11 +469,13 @@ def report(
     """Tabulate evaluated runs like the paper's Table 1: Ĩ in nats per domain and method.
 
     Each run counts with its latest evaluation in eval.jsonl (run `secli
-    eval` first).  A path without config.yaml stands for its immediate
-    subdirectories that have one.  Runs are grouped by domain (env.id) and
-    method (method.id; `skillset_empowerment (current)` for posterior:
-    current): mean ± sample std over runs (seeds), the paper's figure in
-    brackets, then per domain the no-information reading and mean updates.
+    eval` first).  A path without config.yaml stands for the runs in it or
+    one level further down (checkpoints/ or checkpoints/<name>/ of the
+    default checkpoints/<name>/seed-<S>/).  Runs are grouped by domain
+    (env.id) and method (method.id; `skillset_empowerment (current)` for
+    posterior: current): mean ± sample std over runs (seeds), the paper's
+    figure in brackets, then per domain the no-information reading and mean
+    updates.
     --json prints the groups as JSON instead; --out writes the table (FILE.md)
     or the JSON (FILE.json).
 
