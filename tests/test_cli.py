@@ -164,30 +164,33 @@ def test_bare_secli_prints_the_help(capsys) -> None:
 # ------------------------------------------------------------ conventions: one name, one meaning
 
 
-def _options() -> dict[str, dict[str, bool]]:
-    """Option name -> {command: whether it is a flag}, over every command of the app."""
+def _options() -> dict[str, dict[str, tuple[bool, str]]]:
+    """Option name -> {command: (whether it is a flag, its value's type)}, over the app."""
     import typer.main
 
     group = typer.main.get_command(app)
-    found: dict[str, dict[str, bool]] = {}
+    found: dict[str, dict[str, tuple[bool, str]]] = {}
     for name, cmd in [("secli", group), *group.commands.items()]:
         for param in cmd.params:
+            kind = str(getattr(getattr(param, "type_descriptor", None), "annotation", ""))
             for opt in getattr(param, "opts", []):
                 if opt.startswith("--"):
-                    found.setdefault(opt, {})[name] = bool(getattr(param, "is_flag", False))
+                    found.setdefault(opt, {})[name] = (bool(getattr(param, "is_flag", 0)), kind)
     return found
 
 
 def test_each_option_name_has_one_meaning() -> None:
     """A name is a flag on every command or on none, `--json` is the print-JSON flag, and every
-    file or folder a command writes is `--out` (the retired `--markdown` is gone)."""
+    file or folder a command writes is `--out` (the run directory of train and run aside, and
+    eval's extra samples file)."""
     options = _options()
-    mixed = {opt: cmds for opt, cmds in options.items() if len(set(cmds.values())) > 1}
+    mixed = {opt: cmds for opt, cmds in options.items() if len({f for f, _ in cmds.values()}) > 1}
     assert not mixed, mixed
-    assert set(options["--json"]) == {"eval", "report", "bench"}
-    assert all(options["--json"].values())
-    assert set(options["--out"]) == {"visualize", "hier-policy", "report", "bench"}
-    assert "--markdown" not in options
+    assert {"eval", "report", "bench"} <= set(options["--json"])
+    assert all(flag for flag, _ in options["--json"].values())
+    assert {"visualize", "hier-policy", "report", "bench"} <= set(options["--out"])
+    paths = {opt for opt, cmds in options.items() if any("Path" in k for _, k in cmds.values())}
+    assert paths == {"--out", "--run-dir", "--export-samples"}, paths
     seeded = {"train", "run", "validate", "eval", "visualize", "hier-policy"}
     assert seeded <= set(options["--seed"])
 
