@@ -202,7 +202,7 @@ def validate(
     """
     from secli.config import dump_yaml
 
-    cfg, _ = _load(pipeline, overrides, seed)
+    cfg = _load(pipeline, _with_seed(overrides, seed))
     ok = f"OK {pipeline}: name={cfg.name} env={cfg.env.id} method={cfg.method.id}"
     if print_config:
         typer.echo(dump_yaml(cfg), nl=False)
@@ -246,6 +246,7 @@ def train(
 
     Example: secli train pipelines/four_rooms_nav.yaml --seed 1 --set train.updates=100
     """
+    overrides = _with_seed(overrides, seed)
     if coordinator is not None:
         from secli.run import distributed
 
@@ -255,7 +256,7 @@ def train(
     from secli.run.run_dir import default_run_dir
     from secli.run.train import train
 
-    cfg, overrides = _load(pipeline, overrides, seed)
+    cfg = _load(pipeline, overrides)
     run_dir = run_dir or default_run_dir(cfg)
     with _on_interrupt("train", pipeline, overrides, run_dir):
         result = train(cfg, run_dir, resume=resume, force=force)
@@ -442,7 +443,8 @@ def run(
     from secli.run.pipeline import run_pipeline
     from secli.run.run_dir import default_run_dir
 
-    cfg, overrides = _load(pipeline, overrides, seed)
+    overrides = _with_seed(overrides, seed)
+    cfg = _load(pipeline, overrides)
     run_dir = run_dir or default_run_dir(cfg)
 
     def report(stage: str, result: Any) -> None:
@@ -500,19 +502,24 @@ def report(
         path.write_text(as_json if _is_json(path) else rp.to_markdown(groups), encoding="utf-8")
 
 
-def _load(pipeline: Path, overrides: list[str] | None, seed: int | None = None) -> tuple[Any, list]:
-    """(the validated config, the overrides with --seed as one more `seed=S`); the notice of a
-    method switched by --set goes to stderr."""
-    from secli.config import load_pipeline
-
+def _with_seed(overrides: list[str] | None, seed: int | None) -> list[str]:
+    """The --set overrides, with --seed S as one more `seed=S`; both at once is refused."""
     overrides = list(overrides or [])
     if seed is not None:
         given = [o for o in overrides if o.partition("=")[0].strip() == "seed"]
         if given:
             raise UserError(f"--seed {seed} and --set {given[-1]} both give the seed; give one")
         overrides.append(f"seed={seed}")
-    note = lambda line: typer.echo(f"secli: note: {line}", err=True)  # noqa: E731
-    return load_pipeline(pipeline, overrides, note=note), overrides
+    return overrides
+
+
+def _load(pipeline: Path, overrides: list[str]) -> Any:
+    """The validated config; the notice of a method switched by --set goes to stderr."""
+    from secli.config import load_pipeline
+
+    return load_pipeline(
+        pipeline, overrides, note=lambda line: typer.echo(f"secli: note: {line}", err=True)
+    )
 
 
 @contextlib.contextmanager
