@@ -108,3 +108,9 @@ def test_a_saved_switched_config_reads_back_unchanged(drift: Path) -> None:
     notes: list[str] = []
     assert config_from_dict(yaml.safe_load(dump_yaml(cfg)), "saved", note=notes.append) == cfg
     assert notes == []
+
+
+def test_minutes_given_with_set_also_lift_the_update_count() -> None:
+    cfg, [note] = _load(SMOKE, "method.id=vic", "train.minutes=2")
+    assert (cfg.train.updates, cfg.train.minutes) == (NO_CAP, 2)
+    assert "train.updates=20, chosen for skillset_empowerment, is lifted" in note
