@@ -253,11 +253,10 @@ def train(
         distributed.initialize(coordinator, num_processes, process_id)
     elif num_processes != 1 or process_id != 0:
         raise UserError("--num-processes and --process-id need --coordinator HOST:PORT")
-    from secli.run.run_dir import default_run_dir
     from secli.run.train import train
 
     cfg = _load(pipeline, overrides)
-    run_dir = run_dir or default_run_dir(cfg)
+    run_dir = _run_dir(cfg, run_dir, resume)
     with _on_interrupt("train", pipeline, overrides, run_dir):
         result = train(cfg, run_dir, resume=resume, force=force)
     if process_id == 0:
@@ -441,11 +440,10 @@ def run(
     Example: secli run pipelines/four_rooms_nav_smoke.yaml --seed 1
     """
     from secli.run.pipeline import run_pipeline
-    from secli.run.run_dir import default_run_dir
 
     overrides = _with_seed(overrides, seed)
     cfg = _load(pipeline, overrides)
-    run_dir = run_dir or default_run_dir(cfg)
+    run_dir = _run_dir(cfg, run_dir, resume)
 
     def report(stage: str, result: Any) -> None:
         printers = {"train": _print_train, "eval": _print_eval, "visualize": _print_figures}
@@ -520,6 +518,23 @@ def _load(pipeline: Path, overrides: list[str]) -> Any:
     return load_pipeline(
         pipeline, overrides, note=lambda line: typer.echo(f"secli: note: {line}", err=True)
     )
+
+
+def _run_dir(cfg: Any, run_dir: Path | None, resume: bool) -> Path:
+    """--run-dir, else the default checkpoints/<name>/seed-<S>/; a --resume of a run that is
+    only in the earlier default, checkpoints/<name>/, is told to name it."""
+    from secli.run.run_dir import CONFIG, default_run_dir
+
+    if run_dir is not None:
+        return run_dir
+    run_dir = default_run_dir(cfg)
+    old = run_dir.parent
+    if resume and not run_dir.exists() and (old / CONFIG).is_file():
+        raise UserError(
+            f"{run_dir}: no run to resume; {old} holds a run of the earlier layout"
+            f" (checkpoints/<name>/): pass --run-dir {old}"
+        )
+    return run_dir
 
 
 @contextlib.contextmanager

@@ -313,3 +313,19 @@ def test_report_reads_the_seed_layout_and_prints_json(runner, tmp_path: Path) ->
         assert (group["method"], group["runs"], group["mean"]) == ("vic", 2, 5.5)
         assert json.loads(out.read_text()) == [group]
         assert "| four_rooms_nav |" in Path(f"{out}.md").read_text()
+
+
+def test_resuming_a_run_of_the_earlier_layout_names_it(runner, trained, tmp_path: Path) -> None:
+    old = tmp_path / "checkpoints" / "four_rooms_nav_smoke"
+    old.mkdir(parents=True)
+    (old / "config.yaml").write_text(SMOKE.read_text())
+    result = runner.invoke(app, ["train", str(SMOKE), "--resume"])
+    assert result.exit_code == 2 and trained == []
+    assert result.stderr.splitlines() == [
+        "secli: error: checkpoints/four_rooms_nav_smoke/seed-0: no run to resume;"
+        " checkpoints/four_rooms_nav_smoke holds a run of the earlier layout"
+        " (checkpoints/<name>/): pass --run-dir checkpoints/four_rooms_nav_smoke"
+    ]
+    again = ["train", str(SMOKE), "--resume", "--run-dir", "checkpoints/four_rooms_nav_smoke"]
+    assert runner.invoke(app, again).exit_code == 0
+    assert trained[0][1] == Path("checkpoints/four_rooms_nav_smoke")
