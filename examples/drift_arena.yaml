@@ -1,5 +1,5 @@
 # Skillset Empowerment on a user environment defined in examples/drift_arena.py (not one of the
-# paper's domains), sized for a 2-core CPU (minutes; README "Bring your own environment"):
+# paper's domains), sized for a 2-core CPU (minutes; docs/environments.md):
 #
 #   PYTHONPATH=examples secli run examples/drift_arena.yaml
 #
