@@ -416,8 +416,12 @@ def report(
     eval` first).  A path without config.yaml stands for its immediate
     subdirectories that have one.  Runs are grouped by domain (env.id) and
     method (method.id; `skillset_empowerment (current)` for posterior:
-    current): mean ± sample std over runs (seeds), the paper's figure in
-    brackets, then per domain the no-information reading and mean updates.
+    current): the interquartile mean over runs with its 95 % stratified-
+    bootstrap interval, every run's value (a run that collapsed to the
+    no-information value is marked and left out of the estimate), the
+    paper's figure in brackets; then per domain the no-information reading,
+    mean updates, and the probability of improvement of Skillset Empowerment
+    over VIC and over its eq. 7 ablation.
 
     Example: secli report checkpoints/ --markdown table1.md --json table1.json
     """

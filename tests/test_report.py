@@ -35,12 +35,13 @@ def _run(
     return run_dir
 
 
-def test_two_seeds_mean_and_sample_std(tmp_path: Path) -> None:
+def test_two_seeds_iqm_interval_and_values(tmp_path: Path) -> None:
     _run(tmp_path, "a", 0, [(100, 5.0)])
     _run(tmp_path, "b", 1, [(100, 6.0)])
     [g] = aggregate(collect([tmp_path]))  # a checkpoints/-style parent
     assert (g.domain, g.method, g.seeds, g.runs, g.updates) == ("four_rooms_nav", OURS, 2, 2, 100)
-    assert g.mean == pytest.approx(5.5) and g.std == pytest.approx(0.70711, abs=1e-5)
+    assert g.iqm == pytest.approx(5.5) and (g.ci_low, g.ci_high) == (5.0, 6.0)
+    assert (g.values, g.value_seeds, g.collapsed_seeds) == ([5.0, 6.0], [0, 1], [])
     assert (g.paper_mean, g.paper_std, g.no_information_nats) == (5.1, 0.3, -1.5)
     assert g.shared_seeds == []
 
@@ -50,7 +51,7 @@ def test_latest_update_wins_and_last_written_breaks_ties(tmp_path: Path) -> None
     [r] = collect([run])
     assert (r.update, r.mi_nats) == (300, 2.0)
     [g] = aggregate([r])
-    assert g.std == 0.0 and g.seeds == 1
+    assert g.iqm == g.ci_low == g.ci_high == 2.0 and g.seeds == 1
 
 
 def test_current_posterior_and_baselines_are_separate_groups(tmp_path: Path) -> None:
@@ -59,7 +60,7 @@ def test_current_posterior_and_baselines_are_separate_groups(tmp_path: Path) -> 
     c = _run(tmp_path, "c", 0, [(1, 0.5)], method="vic")
     d = _run(tmp_path, "d", 0, [(1, 7.0)], env="qr_pnp")
     groups = aggregate(collect([d, c, b, a]))
-    keys = [(g.domain, g.method, g.mean) for g in groups]
+    keys = [(g.domain, g.method, g.iqm) for g in groups]
     assert keys == [
         ("four_rooms_nav", OURS, 5.0),
         ("four_rooms_nav", CURRENT, 3.0),
@@ -69,7 +70,22 @@ def test_current_posterior_and_baselines_are_separate_groups(tmp_path: Path) -> 
     assert groups[1].paper_mean is None and groups[2].paper_mean == 0.2
     markdown = to_markdown(groups)
     assert f"| domain | {OURS} | {CURRENT} | vic |" in markdown
-    assert "| qr_pnp | 7.00 (1) [6.0 ± 0.2] | – | – |" in markdown
+    assert "| qr_pnp | 7.00 (1; 7.00) [6.0 ± 0.2] | – | – |" in markdown
+    assert "four_rooms_nav: P(skillset_empowerment > vic) = 1.00 [1.00, 1.00] (1 vs 1 runs)" in (
+        markdown
+    )
+
+
+def test_a_collapsed_run_is_shown_and_left_out_of_the_estimate(tmp_path: Path) -> None:
+    """no_information_nats is -1.5 in `_run`: -1.45 reads at it, so it is flagged."""
+    _run(tmp_path, "a", 0, [(1, 4.7)])
+    _run(tmp_path, "b", 1, [(1, -1.45)])
+    _run(tmp_path, "c", 2, [(1, 5.1)], posterior="current")
+    groups = aggregate(collect([tmp_path]))
+    assert groups[0].collapsed_seeds == [1] and groups[0].iqm == pytest.approx(4.7)
+    markdown = to_markdown(groups)
+    assert "4.70 + 1 collapsed (2; 4.70, -1.45✗) [5.1 ± 0.3]" in markdown
+    assert "P(skillset_empowerment > skillset_empowerment (current)) = 0.00" in markdown
 
 
 def test_shared_seed_is_warned(runner, tmp_path: Path) -> None:
@@ -89,13 +105,14 @@ def test_markdown_and_json_files(runner, tmp_path: Path) -> None:
     args = ["report", *map(str, runs), "--markdown", str(md), "--json", str(js)]
     result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
-    assert "5.50 ± 0.71 (2)" in result.stdout and "5.1 ± 0.3" in result.stdout
+    assert "5.50 [5.00, 6.00] (2; 5.00, 6.00)" in result.stdout and "5.1 ± 0.3" in result.stdout
     text = md.read_text()
-    assert "nats" in text and "| four_rooms_nav | 5.50 ± 0.71 (2) [5.1 ± 0.3] |" in text
+    assert "nats" in text
+    assert "| four_rooms_nav | 5.50 [5.00, 6.00] (2; 5.00, 6.00) [5.1 ± 0.3] |" in text
     assert "- four_rooms_nav: no information -1.50 nats; updates: skillset_empowerment 50" in text
     [record] = json.loads(js.read_text())
     assert record == to_records(aggregate(collect(runs)))[0]
-    assert record["mean"] == pytest.approx(5.5) and record["std"] == pytest.approx(0.70711, 1e-4)
+    assert record["iqm"] == pytest.approx(5.5) and record["values"] == [5.0, 6.0]
     assert (record["domain"], record["method"], record["seeds"], record["runs"]) == (
         "four_rooms_nav",
         OURS,

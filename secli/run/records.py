@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import datetime
 import hashlib
+import importlib.metadata
 import json
 import os
 import subprocess
@@ -188,12 +189,16 @@ def provenance() -> dict[str, Any]:
     import jax
     import jaxlib
 
-    import secli
     from secli.run.machine import describe_machine
+
+    try:
+        version = importlib.metadata.version("secli")
+    except importlib.metadata.PackageNotFoundError:  # run from a source tree, not installed
+        version = None
 
     device = jax.devices()[0]
     return {
-        "secli_version": secli.__version__,
+        "secli_version": version,
         "git_commit": git_commit(),
         "jax": jax.__version__,
         "jaxlib": jaxlib.__version__,

@@ -1,8 +1,11 @@
 """`secli report`: the paper's Table 1 from evaluated run directories.
 
 `collect` reads each run's config.yaml and the latest-update record of its eval.jsonl (written by
-`secli eval`), `aggregate` groups the runs by (domain, method) into mean ± sample std over runs,
-and `to_table` / `to_markdown` / `to_records` render the groups.  Nothing here imports JAX.
+`secli eval`), `aggregate` groups the runs by (domain, method): every seed's value, the
+interquartile mean of the runs that did not collapse with its stratified-bootstrap interval
+(`secli.run.stats`; a collapsed run is listed, never averaged in), and `notes` adds the
+probability of improvement of Skillset Empowerment over VIC and of eq. 16 over eq. 7.
+`to_table` / `to_markdown` / `to_records` render the groups.  Nothing here imports JAX.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from rich.text import Text
 
 from secli.config import METHODS as CONFIG_METHODS
 from secli.errors import UserError
+from secli.run import stats
 from secli.run.jsonl import read_records
 
 OURS = "skillset_empowerment"
@@ -52,7 +56,9 @@ other domains and methods follow, sorted."""
 
 HEADER = (
     "Held-out skillset size Ĩ(Z; S_n) in nats (`secli eval`, latest update of each run):"
-    " mean ± std over runs (seeds), paper Table 1 figure in brackets."
+    " interquartile mean over runs [95 % stratified-bootstrap interval] (runs; every run's value,"
+    " ✗ = collapsed to the no-information value, left out of the estimate), paper Table 1 figure"
+    " in brackets."
 )
 
 
@@ -71,12 +77,17 @@ class RunResult:
 
 @dataclasses.dataclass(frozen=True)
 class Group:
-    """The runs of one (domain, method): mean and sample std (ddof=1; 0 for one run) of Ĩ."""
+    """The runs of one (domain, method): every run's Ĩ (by seed) and, over the runs that did
+    not collapse, the interquartile mean with its 95 % bootstrap interval (None if all did)."""
 
     domain: str
     method: str
-    mean: float
-    std: float
+    iqm: float | None
+    ci_low: float | None
+    ci_high: float | None
+    values: list[float]  # Ĩ of each run, in seed order
+    value_seeds: list[int]  # the seed of each value
+    collapsed_seeds: list[int]  # seeds of the runs that read at the no-information value
     seeds: int  # distinct seeds
     runs: int
     updates: float  # mean over runs
@@ -145,15 +156,22 @@ def aggregate(results: Iterable[RunResult]) -> list[Group]:
         grouped[r.domain, r.method].append(r)
     groups = []
     for (domain, method), runs in grouped.items():
-        mi = [r.mi_nats for r in runs]
+        runs = sorted(runs, key=lambda r: r.seed)
+        down = [r for r in runs if stats.collapsed(r.mi_nats, r.no_information_nats)]
+        fine = [r.mi_nats for r in runs if r not in down]
+        ci = stats.bootstrap_ci([fine], stats.iqm) if fine else None
         seeds = Counter(r.seed for r in runs)
         paper_mean, paper_std = PAPER.get((domain, method), (None, None))
         groups.append(
             Group(
                 domain=domain,
                 method=method,
-                mean=statistics.fmean(mi),
-                std=statistics.stdev(mi) if len(mi) > 1 else 0.0,
+                iqm=ci and ci.point,
+                ci_low=ci and ci.lo,
+                ci_high=ci and ci.hi,
+                values=[r.mi_nats for r in runs],
+                value_seeds=[r.seed for r in runs],
+                collapsed_seeds=[r.seed for r in down],
                 seeds=len(seeds),
                 runs=len(runs),
                 updates=statistics.fmean(r.update for r in runs),
@@ -182,19 +200,35 @@ def _grid(groups: list[Group], sep: str = " ") -> tuple[list[str], list[list[str
 
 
 def _cell(g: Group, sep: str) -> str:
-    spread = f" ± {g.std:.2f}" if g.runs > 1 else ""  # one run has no spread to show
-    text = f"{g.mean:.2f}{spread} ({g.seeds})"
+    estimate = "–" if g.iqm is None else f"{g.iqm:.2f}"
+    if g.iqm is not None and g.runs - len(g.collapsed_seeds) > 1:  # one run has no interval
+        estimate += f" [{g.ci_low:.2f}, {g.ci_high:.2f}]"
+    if g.collapsed_seeds:
+        estimate += f" + {len(g.collapsed_seeds)} collapsed"
+    marks = [
+        f"{v:.2f}{'✗' if s in g.collapsed_seeds else ''}"
+        for v, s in zip(g.values, g.value_seeds, strict=True)
+    ]
+    text = f"{estimate} ({g.runs}; {', '.join(marks)})"
     return text if g.paper_mean is None else f"{text}{sep}[{g.paper_mean:.1f} ± {g.paper_std:.1f}]"
 
 
 def notes(groups: list[Group]) -> list[str]:
-    """Per domain: the no-information reading and the mean updates; then shared-seed warnings."""
+    """Per domain: the no-information reading, the mean updates and the probability of
+    improvement P(X > Y) for the paper's comparisons; then shared-seed warnings."""
     lines = []
     for domain in dict.fromkeys(g.domain for g in groups):
-        here = [g for g in groups if g.domain == domain]
-        no_info = " / ".join(dict.fromkeys(f"{g.no_information_nats:.2f}" for g in here))
-        updates = ", ".join(f"{g.method} {g.updates:g}" for g in here)
+        here = {g.method: g for g in groups if g.domain == domain}
+        no_info = " / ".join(dict.fromkeys(f"{g.no_information_nats:.2f}" for g in here.values()))
+        updates = ", ".join(f"{g.method} {g.updates:g}" for g in here.values())
         lines.append(f"{domain}: no information {no_info} nats; updates: {updates}")
+        for a, b in ((OURS, "vic"), (OURS, CURRENT)):
+            if a in here and b in here:
+                ci = stats.improvement([(here[a].values, here[b].values)])
+                lines.append(
+                    f"{domain}: P({a} > {b}) = {ci.point:.2f} [{ci.lo:.2f}, {ci.hi:.2f}]"
+                    f" ({here[a].runs} vs {here[b].runs} runs)"
+                )
     lines += [
         f"warning: {g.domain} / {g.method}: runs share seed"
         f" {', '.join(map(str, g.shared_seeds))}: {', '.join(g.run_dirs)}"

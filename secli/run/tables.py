@@ -1,0 +1,271 @@
+"""Table 1 rendered from benchmark records, and the docs blocks that embed it.
+
+`render_table1` turns the records of one budget into markdown: per (domain, method) the
+interquartile mean over seeds with its stratified-bootstrap interval, every seed's value, the
+updates, the paper's figure, and (for `secli reproduce`) the shipped reference beside the
+user's; then the probability of improvement for the paper's comparisons.  A collapsed run is
+marked and left out of the estimate, never averaged in.
+
+Docs embed rendered blocks between `<!-- secli:table NAME -->` and `<!-- /secli:table -->`
+(NAME in `BLOCKS`); `python -m secli.run.tables --write` rewrites every block of README.md and
+docs/**/*.md (and benchmarks/results/table1.md), `--check` exits 1 if one differs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+from collections import defaultdict
+from collections.abc import Iterable
+from pathlib import Path
+
+from secli.run import stats
+from secli.run.budgets import BUDGETS, METHODS, OURS
+from secli.run.records import EQ7, Record, read
+
+ROOT = Path(__file__).parents[2]
+SHIPPED = ROOT / "benchmarks" / "results" / "records"
+TABLE1_MD = ROOT / "benchmarks" / "results" / "table1.md"
+DOMAINS = ("four_rooms_nav", "four_rooms_pnp", "qr_nav", "qr_pnp", "mountain_car", "ant")
+
+# Held-out skillset size in nats, mean ± std over 5 seeds: Table 1 of "Skillset Empowerment"
+# (Learning large skillsets in stochastic settings with empowerment); mountain_car and ant are
+# figures from the paper's text.  On the QR domains the table's GCRL column is RIG (GCRL in a
+# VAE's latent space, appendix F), so those figures sit under "rig".
+PAPER: dict[tuple[str, str], tuple[float, float]] = {
+    ("four_rooms_nav", OURS): (5.1, 0.3),
+    ("four_rooms_nav", "vic"): (0.2, 0.4),
+    ("four_rooms_nav", "gcrl"): (0.3, 0.4),
+    ("four_rooms_pnp", OURS): (8.7, 0.3),
+    ("four_rooms_pnp", "vic"): (-0.1, 0.3),
+    ("four_rooms_pnp", "gcrl"): (3.9, 0.6),
+    ("qr_nav", OURS): (3.5, 0.1),
+    ("qr_nav", "vic"): (-0.4, 0.0),
+    ("qr_nav", "rig"): (-0.4, 0.3),
+    ("qr_pnp", OURS): (6.0, 0.2),
+    ("qr_pnp", "vic"): (-0.6, 0.1),
+    ("qr_pnp", "rig"): (-2.6, 5.8),
+    ("mountain_car", OURS): (5.3, 0.3),
+    ("ant", OURS): (16.8, 1.8),
+}
+COMPARISONS = ((OURS, "vic", "Skillset Empowerment > VIC"), (OURS, EQ7, "eq. 16 > eq. 7"))
+COLLAPSED = "✗"
+START = re.compile(r"<!-- secli:table (?P<name>[\w:.-]+) -->")
+END = "<!-- /secli:table -->"
+
+
+def latest(records: Iterable[Record]) -> list[Record]:
+    """One record per run (budget, domain, method, seed, run_dir): the highest update's, the
+    last written on a tie."""
+    best: dict[tuple, Record] = {}
+    for r in records:
+        key = (r.budget, r.domain, r.method, r.seed, r.run_dir)
+        if key not in best or r.updates >= best[key].updates:
+            best[key] = r
+    return list(best.values())
+
+
+def _order(name: str, known: tuple[str, ...]) -> tuple[int, str]:
+    return (known.index(name), "") if name in known else (len(known), name)
+
+
+def _cells(records: Iterable[Record]) -> dict[tuple[str, str], list[Record]]:
+    cells: dict[tuple[str, str], list[Record]] = defaultdict(list)
+    for r in sorted(latest(records), key=lambda r: r.seed):
+        cells[r.domain, r.method].append(r)
+    return dict(
+        sorted(cells.items(), key=lambda kv: (_order(kv[0][0], DOMAINS), _order(kv[0][1], METHODS)))
+    )
+
+
+def _fine(runs: list[Record]) -> list[float]:
+    return [r.mi_nats for r in runs if not stats.collapsed(r.mi_nats, r.no_information_nats)]
+
+
+def estimate(runs: list[Record]) -> str:
+    """`IQM [lo, hi]` over the runs that did not collapse, `+ k collapsed` if any did."""
+    fine = _fine(runs)
+    down = len(runs) - len(fine)
+    text = "–"
+    if len(fine) > 1:
+        ci = stats.bootstrap_ci([fine], stats.iqm)
+        text = f"{ci.point:.2f} [{ci.lo:.2f}, {ci.hi:.2f}]"
+    elif fine:
+        text = f"{fine[0]:.2f}"
+    return text + (f" + {down} collapsed" if down else "")
+
+
+def _per_seed(runs: list[Record]) -> str:
+    return ", ".join(
+        f"{r.mi_nats:.2f}{COLLAPSED if stats.collapsed(r.mi_nats, r.no_information_nats) else ''}"
+        for r in runs
+    )
+
+
+def _updates(runs: list[Record]) -> str:
+    values = sorted({r.updates for r in runs})
+    return f"{values[0]}" if len(values) == 1 else f"{values[0]}–{values[-1]}"
+
+
+def _paper(domain: str, method: str) -> str:
+    figure = PAPER.get((domain, method))
+    return "–" if figure is None else f"{figure[0]:.1f} ± {figure[1]:.1f}"
+
+
+def _machines(records: list[Record]) -> str:
+    machines = sorted({r.provenance.get("machine") or "not recorded" for r in records})
+    return "; ".join(machines)
+
+
+def render_table1(
+    records: list[Record], budget: str, reference: list[Record] | None = None, source: str = ""
+) -> str:
+    """Markdown for `budget`'s records (see the module docstring); `reference` adds a column of
+    the shipped figures; `source` names where the records are."""
+    records = [r for r in records if r.budget == budget]
+    b = BUDGETS[budget]
+    cells = _cells(records)
+    refs = _cells(r for r in reference or [] if r.budget == budget)
+    seeds = sorted({r.seed for r in records})
+    lines = [
+        f"**Budget `{budget}`**: {b.title}. Held-out Ĩ(Z; S_n) in nats (`secli eval`, latest"
+        " checkpoint of each run): interquartile mean over seeds [95 % stratified-bootstrap"
+        " interval], every seed's value, and the paper's Table 1 figure (mean ± std over 5"
+        f" seeds). {COLLAPSED} marks a run that collapsed to the no-information value; it is"
+        f" shown, not averaged. Seeds: {', '.join(map(str, seeds)) or 'none'}. Machine:"
+        f" {_machines(records)}.{f' Records: `{source}`.' if source else ''}",
+        "",
+    ]
+    ref_head = " shipped |" if reference is not None else ""
+    lines += [
+        f"| domain | method | Ĩ, IQM [95 % CI] | per seed | updates |{ref_head} paper |",
+        "|" + " --- |" * (6 + (reference is not None)),
+    ]
+    for (domain, method), runs in cells.items():
+        ref = ""
+        if reference is not None:
+            shipped = refs.get((domain, method))
+            ref = f" {estimate(shipped)} ({len(shipped)}) |" if shipped else " – |"
+        lines.append(
+            f"| {domain} | {method} | {estimate(runs)} | {_per_seed(runs)} |"
+            f" {_updates(runs)} |{ref} {_paper(domain, method)} |"
+        )
+    lines += ["", *improvement_lines(cells), *_notes(cells)]
+    return "\n".join(lines) + "\n"
+
+
+def improvement_lines(cells: dict[tuple[str, str], list[Record]]) -> list[str]:
+    """The probability-of-improvement table of the paper's comparisons, per domain and over the
+    domains where both methods ran (empty if no domain has both)."""
+    rows = []
+    domains = list(dict.fromkeys(d for d, _ in cells))
+    for a, b, label in COMPARISONS:
+        pairs = [
+            (d, [r.mi_nats for r in cells[d, a]], [r.mi_nats for r in cells[d, b]])
+            for d in domains
+            if (d, a) in cells and (d, b) in cells
+        ]
+        for d, x, y in pairs:
+            rows.append(f"| {label} | {d} | {_interval(stats.improvement([(x, y)]))} |")
+        if len(pairs) > 1:
+            both = stats.improvement([(x, y) for _, x, y in pairs])
+            rows.append(f"| {label} | all {len(pairs)} | {_interval(both)} |")
+    if not rows:
+        return []
+    head = [
+        "Probability of improvement P(X > Y) that a run of the first method reads higher than"
+        " a run of the second, with its 95 % stratified-bootstrap interval (0.5: no difference;"
+        " collapsed runs included):",
+        "",
+        "| comparison | domain | P(X > Y) [95 % CI] |",
+        "| --- | --- | --- |",
+    ]
+    return [*head, *rows, ""]
+
+
+def _interval(ci: stats.Interval) -> str:
+    return f"{ci.point:.2f} [{ci.lo:.2f}, {ci.hi:.2f}]"
+
+
+def _notes(cells: dict[tuple[str, str], list[Record]]) -> list[str]:
+    lines = []
+    for domain in dict.fromkeys(d for d, _ in cells):
+        here = [r for (d, _), runs in cells.items() if d == domain for r in runs]
+        no_info = {r.no_information_nats for r in here}
+        lines.append(
+            f"- {domain}: no information {' / '.join(f'{v:.2f}' for v in sorted(no_info))} nats"
+        )
+    return lines
+
+
+def shipped(budget: str) -> list[Record]:
+    """The shipped records of `budget` (benchmarks/results/records/<budget>.jsonl)."""
+    return read(SHIPPED / f"{budget}.jsonl")
+
+
+def _block(budget: str) -> str:
+    path = (SHIPPED / f"{budget}.jsonl").relative_to(ROOT)
+    return render_table1(shipped(budget), budget, source=str(path))
+
+
+BLOCKS = {f"table1:{b}": (lambda b=b: _block(b)) for b in ("quick", "converged")}
+"""The blocks docs may embed: `table1:quick` (Table 1 at 5000 updates / equal wall clock) and
+`table1:converged` (the converged table)."""
+
+
+def rewrite(text: str, where: str = "text") -> str:
+    """`text` with every marked block replaced by its rendering; a `ValueError` naming `where`
+    for an unknown NAME or a block without its end marker."""
+    out, pos = [], 0
+    for m in START.finditer(text):
+        if m.start() < pos:
+            continue
+        if m["name"] not in BLOCKS:
+            raise ValueError(f"{where}: unknown table {m['name']!r}; known: {', '.join(BLOCKS)}")
+        end = text.find(END, m.end())
+        if end < 0:
+            raise ValueError(f"{where}: table {m['name']!r} has no {END!r} after it")
+        out += [text[pos : m.end()], "\n", BLOCKS[m["name"]](), END]
+        pos = end + len(END)
+    return "".join(out) + text[pos:]
+
+
+def doc_files(root: Path = ROOT) -> list[Path]:
+    """README.md and docs/**/*.md."""
+    return [p for p in [root / "README.md", *sorted((root / "docs").rglob("*.md"))] if p.is_file()]
+
+
+def table1_md() -> str:
+    """benchmarks/results/table1.md: every shipped budget's table."""
+    parts = [f"## Table 1, budget `{b}`\n\n{_block(b)}" for b in ("quick", "converged")]
+    head = "<!-- rendered by `python -m secli.run.tables --write`; do not edit -->\n\n"
+    return head + "\n".join(parts)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(
+        prog="python -m secli.run.tables",
+        description="Render the results tables from benchmarks/results/records/ into the docs.",
+    )
+    mode = ap.add_mutually_exclusive_group(required=True)
+    mode.add_argument("--write", action="store_true", help="rewrite every marked block")
+    mode.add_argument("--check", action="store_true", help="exit 1 if a block is out of date")
+    args = ap.parse_args(argv)
+    stale = []
+    targets = {p: rewrite(p.read_text(encoding="utf-8"), str(p)) for p in doc_files()}
+    targets[TABLE1_MD] = table1_md()
+    for path, new in targets.items():
+        old = path.read_text(encoding="utf-8") if path.is_file() else None
+        if old != new:
+            stale.append(path)
+            if args.write:
+                path.write_text(new, encoding="utf-8")
+    verb = "rewrote" if args.write else "out of date"
+    for path in stale:
+        print(f"{verb}: {path.relative_to(ROOT)}")
+    return 1 if stale and args.check else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,64 @@
+"""Every results table in the docs is what the shipped records render."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from secli.run import tables
+from secli.run.records import read
+
+
+def test_every_docs_block_matches_the_records() -> None:
+    for path in tables.doc_files():
+        text = path.read_text(encoding="utf-8")
+        assert tables.rewrite(text, str(path)) == text, (
+            f"{path}: a table differs from the records; run `python -m secli.run.tables --write`"
+        )
+    assert tables.TABLE1_MD.read_text(encoding="utf-8") == tables.table1_md()
+
+
+def test_rewrite_replaces_only_the_block() -> None:
+    doc = "intro\n<!-- secli:table table1:quick -->\nstale 6.14\n<!-- /secli:table -->\nafter\n"
+    new = tables.rewrite(doc)
+    assert new.startswith("intro\n<!-- secli:table table1:quick -->\n**Budget `quick`**")
+    assert new.endswith("<!-- /secli:table -->\nafter\n") and "stale" not in new
+    assert tables.rewrite(new) == new
+
+
+@pytest.mark.parametrize(
+    "doc, message",
+    [
+        ("<!-- secli:table nope -->\n<!-- /secli:table -->", "unknown table 'nope'"),
+        ("<!-- secli:table table1:quick -->\nno end", "has no"),
+    ],
+)
+def test_bad_markers_are_named(doc: str, message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        tables.rewrite(doc, "doc.md")
+
+
+def test_collapsed_run_is_shown_not_averaged() -> None:
+    converged = tables.shipped("converged")
+    text = tables.render_table1(converged, "converged")
+    cell = "| mountain_car | skillset_empowerment_eq7"
+    [row] = [line for line in text.splitlines() if cell in line]
+    assert "4.68 + 1 collapsed" in row and "-0.36✗" in row
+    assert "2.16" not in text  # the old mean of 4.68 and -0.36
+
+
+def test_table_cells_come_from_the_records(tmp_path: Path) -> None:
+    quick = tables.shipped("quick")
+    text = tables.render_table1(quick, "quick")
+    row = "| four_rooms_nav | skillset_empowerment | 4.85 [4.85, 4.86] | 4.85, 4.85, 4.86 |"
+    assert row in text
+    assert "5.1 ± 0.3" in text
+    changed = [r if r.method != "vic" else type(r)(**{**r.__dict__, "mi_nats": 0.0}) for r in quick]
+    assert tables.render_table1(changed, "quick") != text
+    ref = tables.render_table1(quick[:3], "quick", reference=quick)
+    assert "| shipped |" in ref
+
+
+def test_shipped_records_are_read() -> None:
+    assert len(read(tables.SHIPPED / "quick.jsonl")) == 44
