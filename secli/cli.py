@@ -554,6 +554,104 @@ def bench(
         json_file.write_text(json.dumps(result, indent=1) + "\n", encoding="utf-8")
 
 
+def _listed(values: list[str] | None) -> list[str] | None:
+    """A repeatable option whose values may also be comma lists: "a,b" "c" -> [a, b, c]."""
+    items = [v.strip() for value in values or [] for v in value.split(",") if v.strip()]
+    return items or None
+
+
+@command
+def reproduce(
+    out: Annotated[
+        Path,
+        typer.Option(
+            "--out",
+            metavar="DIR",
+            help="Folder for the runs, records and table1.md.",
+            show_default=False,
+        ),
+    ],
+    budget: Annotated[
+        str,
+        typer.Option(
+            metavar="NAME", help="Named budget: quick (Table 1), converged, or smoke (seconds)."
+        ),
+    ] = "quick",
+    domains: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--domains",
+            metavar="D",
+            help="Domains (env ids), repeatable or a comma list."
+            r" \[default: all of the budget's]",
+            show_default=False,
+        ),
+    ] = None,
+    methods: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--methods",
+            metavar="M",
+            help="Methods: skillset_empowerment, skillset_empowerment_eq7 (the eq. 7 ablation),"
+            r" vic, gcrl, rig; repeatable or a comma list. \[default: all of the budget's]",
+            show_default=False,
+        ),
+    ] = None,
+    seeds: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--seeds",
+            metavar="S",
+            help=r"Seeds, repeatable or a comma list. \[default: 0,1,2]",
+            show_default=False,
+        ),
+    ] = None,
+) -> None:
+    """Reproduce Table 1 (or part of it) into a folder of your own.
+
+    Trains every (domain, method, seed) run of the budget that DIR does not
+    yet hold, scores its latest checkpoint with the evaluation protocol,
+    appends one record per run to DIR/records/<budget>.jsonl (with the
+    resolved config, the secli version and commit, jax and jaxlib, device
+    and machine) and renders DIR/table1.md with the shipped figures and the
+    paper's beside yours.  Run the same command again to continue after an
+    interruption.  Budgets (wall clock on a 2-core laptop-class CPU): quick,
+    about 3 h per seed; converged, about 4.5 h per seed; smoke, seconds.
+
+    Example: secli reproduce --domains four_rooms_nav --methods gcrl --seeds 0 --out repro/
+    """
+    from rich.console import Console
+
+    from secli.run.reproduce import reproduce as run_reproduce
+    from secli.run.train import Interrupted
+
+    try:
+        seed_list = [int(s) for s in _listed(seeds) or []] or None
+    except ValueError:
+        raise UserError(
+            f"--seeds {','.join(seeds or [])}: not integers, e.g. --seeds 0,1,2"
+        ) from None
+    again = shlex.join(["secli", "reproduce", "--budget", budget, "--out", str(out)])
+    try:
+        table = run_reproduce(
+            out,
+            budget,
+            _listed(domains),
+            _listed(methods),
+            seed_list,
+            log=typer.echo,
+            console=Console(),
+        )
+    except Interrupted as e:
+        saved = "checkpoint saved" if e.saved else e.why_not
+        typer.echo(
+            f"interrupted at update {e.update}; {saved}; continue with: {again} ...", err=True
+        )
+        raise typer.Exit(130) from None
+    typer.echo(table.read_text(encoding="utf-8"))
+    typer.echo(f"written: {table}")
+
+
 def _print_figures(paths: list[Path]) -> None:
     typer.echo("\n".join(str(p) for p in paths))
 

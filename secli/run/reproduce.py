@@ -1,0 +1,189 @@
+"""`secli reproduce`: the benchmark driver.  Expands a named budget's run specs
+(`secli.run.budgets`) over domains, methods and seeds, trains and scores each run in a folder
+the user names, and renders its Table 1 beside the shipped figures.
+
+Layout of OUT:
+
+    runs/<budget>/<domain>/<method>/seed-<S>/   one run directory each (config.yaml, metrics,
+                                                checkpoints, eval.jsonl, provenance.json)
+    records/<budget>.jsonl                      one `Record` per finished run
+    table1.md                                   the rendered table of every budget in records/
+
+Resumable: a run with a record is done; a run directory with checkpoints resumes from its
+latest; an interrupted call loses at most the work since a run's last checkpoint.  The shipped
+records (benchmarks/results/) are read only, for the reference column, and never consulted to
+skip a run.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from secli.config import load_pipeline
+from secli.errors import UserError
+from secli.run import budgets, records, tables
+from secli.run.budgets import NO_CAP, RunSpec
+from secli.run.jsonl import read_records
+from secli.run.run_dir import CHECKPOINTS, CONFIG, EVALS
+
+PIPELINES = tables.ROOT / "pipelines"
+PROVENANCE = "provenance.json"
+
+
+def run_dir(out: Path, budget: str, spec: RunSpec, seed: int) -> Path:
+    return out / "runs" / budget / spec.domain / spec.method / f"seed-{seed}"
+
+
+def records_file(out: Path, budget: str) -> Path:
+    return out / "records" / f"{budget}.jsonl"
+
+
+def overrides(spec: RunSpec, seed: int) -> list[str]:
+    """The spec's overrides and the seed; a wall-clock run of a pipeline whose actor rate decays
+    over `train.updates` keeps its own schedule length (the cap is lifted, the decay is not)."""
+    extra = []
+    if NO_CAP in spec.overrides:
+        own = load_pipeline(pipeline_path(spec))
+        if getattr(own.method, "actor_lr_decay", None) == "updates":
+            extra.append(f"method.actor_lr_decay={own.train.updates}")
+    return [*spec.overrides, *extra, f"seed={seed}"]
+
+
+def pipeline_path(spec: RunSpec) -> Path:
+    path = PIPELINES / spec.pipeline
+    if not path.is_file():
+        raise UserError(
+            f"{path}: pipeline not found; `secli reproduce` runs from a clone of the repository"
+            " (pip install -e .), where pipelines/ sits beside secli/"
+        )
+    return path
+
+
+def check_out(out: Path) -> None:
+    """Refuse an OUT inside the shipped results: the reference stays as committed."""
+    shipped = tables.SHIPPED.parent.resolve()
+    if out.resolve() == shipped or shipped in out.resolve().parents:
+        raise UserError(
+            f"--out {out}: inside the shipped results ({shipped}); name a folder of your own,"
+            " e.g. --out reproduce/"
+        )
+
+
+def reproduce(
+    out: Path,
+    budget: str,
+    domains: list[str] | None = None,
+    methods: list[str] | None = None,
+    seeds: list[int] | None = None,
+    log: Callable[[str], None] = print,
+    console: Any = None,
+) -> Path:
+    """Train and score every run of `budget` (restricted to `domains`, `methods`, `seeds`) not
+    yet recorded in `out`; returns `out/table1.md`, rendered from all of `out`'s records."""
+    check_out(out)
+    _check_choices(budget, domains, methods)
+    runs = budgets.expand(budget, domains, methods, seeds)
+    if not runs:
+        raise UserError(
+            f"budget {budget!r} has no run for --domains {','.join(domains or [])} and --methods"
+            f" {','.join(methods or [])}; see `secli reproduce --help` for its cells"
+        )
+    path = records_file(out, budget)
+    for i, (spec, seed) in enumerate(runs, 1):
+        where = run_dir(out, budget, spec, seed)
+        tag = f"[{i}/{len(runs)}] {budget} {spec.domain} {spec.method} seed {seed}"
+        done = {(r.domain, r.method, r.seed) for r in records.read(path)}  # another call may add
+        if (spec.domain, spec.method, seed) in done:
+            log(f"{tag}: recorded in {path}, skipped")
+            continue
+        log(f"{tag}: training in {where}")
+        record = run_one(out, budget, spec, seed, console)
+        records.append(path, record)
+        log(f"{tag}: {record.mi_nats:.3f} nats at update {record.updates}")
+    return write_table(out)
+
+
+def _check_choices(budget: str, domains: list[str] | None, methods: list[str] | None) -> None:
+    if budget not in budgets.BUDGETS:
+        known = ", ".join(budgets.BUDGETS)
+        raise UserError(f"--budget {budget}: unknown; choose one of {known}")
+    cells = budgets.BUDGETS[budget].specs
+    for option, asked, known in (
+        ("--domains", domains, list(dict.fromkeys(s.domain for s in cells))),
+        ("--methods", methods, list(budgets.METHODS)),
+    ):
+        wrong = [a for a in asked or [] if a not in known]
+        if wrong:
+            raise UserError(f"{option} {','.join(wrong)}: unknown; choose from {', '.join(known)}")
+
+
+def run_one(
+    out: Path, budget: str, spec: RunSpec, seed: int, console: Any = None
+) -> records.Record:
+    """Train (or resume) and score one run; write its provenance; return its record."""
+    from secli.run.evaluate import evaluate_run
+    from secli.run.train import train
+
+    where = run_dir(out, budget, spec, seed)
+    sets = overrides(spec, seed)
+    cfg = load_pipeline(pipeline_path(spec), sets)
+    resume = (where / CHECKPOINTS).is_dir()
+    trained = train(cfg, where, resume=resume, force=not resume, console=console)
+    scored = [r for r in read_records(where / EVALS) if r["update"] == trained.update]
+    wanted = (spec.eval_samples or cfg.eval.samples, spec.eval_repeats or cfg.eval.repeats)
+    scored = [r for r in scored if (r["samples"], r["repeats"]) == wanted]
+    result = scored[-1] if scored else None
+    if result is None:
+        result = evaluate_run(where, samples=wanted[0], repeats=wanted[1])
+    config = yaml.safe_load((where / CONFIG).read_text(encoding="utf-8"))
+    prov = records.provenance()
+    (where / PROVENANCE).write_text(
+        json.dumps({**prov, "budget": budget, "overrides": sets}, indent=1) + "\n",
+        encoding="utf-8",
+    )
+    repeats = [float(v) for v in result["per_repeat"]]
+    return records.Record(
+        version=records.SCHEMA_VERSION,
+        budget=budget,
+        domain=spec.domain,
+        method=spec.method,
+        seed=seed,
+        pipeline=spec.pipeline,
+        overrides=sets,
+        config=config,
+        config_hash=records.config_hash(config),
+        updates=trained.update,
+        train_wall_s=trained.wall_s,
+        eval={
+            "samples": result["samples"],
+            "repeats": result["repeats"],
+            "seed": result["seed"],
+            "checkpoint_update": result["update"],
+            "score": spec.score,
+        },
+        mi_nats=float(result["mi_nats"]),
+        mi_stderr=float(result["mi_stderr"]),
+        per_repeat=repeats,
+        no_information_nats=float(result["no_information_nats"]),
+        run_dir=str(where.relative_to(out)),
+        provenance=prov,
+    )
+
+
+def write_table(out: Path) -> Path:
+    """Render `out/table1.md` from every budget recorded in `out`, the shipped figures beside."""
+    parts = []
+    for name in budgets.BUDGETS:
+        mine = records.read(records_file(out, name))
+        if mine:
+            shipped = tables.shipped(name)
+            text = tables.render_table1(mine, name, shipped, str(records_file(out, name)))
+            parts.append(f"## Budget `{name}`\n\n{text}")
+    target = out / "table1.md"
+    target.write_text("\n".join(parts), encoding="utf-8")
+    return target

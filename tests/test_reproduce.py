@@ -1,0 +1,155 @@
+"""`secli reproduce`: budgets expand into runs, the driver resumes, records and renders."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import pytest
+
+from secli.cli import app
+from secli.errors import UserError
+from secli.run import budgets, records, reproduce, tables
+from secli.run.records import EQ7
+
+
+def test_the_documented_example_is_one_run() -> None:
+    [(spec, seed)] = budgets.expand("quick", ["four_rooms_nav"], ["gcrl"], [0])
+    assert (spec.pipeline, spec.overrides, seed) == ("gcrl_four_rooms_nav_quick.yaml", (), 0)
+
+
+def test_budgets_cover_table1_with_the_eq7_ablation() -> None:
+    quick = {(s.domain, s.method) for s in budgets.BUDGETS["quick"].specs}
+    for domain in ("four_rooms_nav", "four_rooms_pnp", "qr_nav", "qr_pnp"):
+        assert {(domain, "skillset_empowerment"), (domain, EQ7), (domain, "vic")} <= quick
+    eq7 = [s for s in budgets.BUDGETS["converged"].specs if s.method == EQ7]
+    assert all(s.overrides[-1] == "method.posterior=current" for s in eq7)
+    for b in budgets.BUDGETS.values():
+        for spec in b.specs:
+            assert (reproduce.PIPELINES / spec.pipeline).is_file(), spec.pipeline
+    assert len(budgets.expand("quick")) == 3 * len(budgets.BUDGETS["quick"].specs)
+
+
+def test_a_wall_clock_run_keeps_its_own_rate_schedule() -> None:
+    [(spec, _)] = budgets.expand("quick", ["qr_nav"], ["skillset_empowerment"], [0])
+    assert spec.wall_clock and "train.minutes=10" in spec.overrides
+    sets = reproduce.overrides(spec, 4)
+    assert sets[-1] == "seed=4" and budgets.NO_CAP in sets
+
+
+def test_out_inside_the_shipped_results_is_refused() -> None:
+    with pytest.raises(UserError, match="inside the shipped results"):
+        reproduce.check_out(tables.SHIPPED)
+    with pytest.raises(UserError, match="unknown; choose from"):
+        reproduce.reproduce(Path("/tmp/x"), "quick", methods=["nope"])
+
+
+def _fake(out: Path, budget: str, spec, seed: int, console=None) -> records.Record:
+    config = {"seed": seed}
+    return records.Record(
+        version=records.SCHEMA_VERSION,
+        budget=budget,
+        domain=spec.domain,
+        method=spec.method,
+        seed=seed,
+        pipeline=spec.pipeline,
+        overrides=list(spec.overrides),
+        config=config,
+        config_hash=records.config_hash(config),
+        updates=10,
+        train_wall_s=1.0,
+        eval={"samples": 1, "repeats": 1, "seed": 0, "checkpoint_update": 10},
+        mi_nats=float(seed),
+        mi_stderr=0.0,
+        per_repeat=[float(seed)],
+        no_information_nats=-0.35,
+        run_dir="x",
+        provenance={k: None for k in records.PROVENANCE_KEYS},
+    )
+
+
+def test_driver_trains_what_the_folder_lacks_never_the_shipped(tmp_path, monkeypatch) -> None:
+    """The shipped records hold quick/four_rooms_nav/gcrl seed 0; the driver still runs it."""
+    trained = []
+
+    def fake(*args, **kwargs):
+        trained.append(args[2:4])
+        return _fake(*args, **kwargs)
+
+    monkeypatch.setattr(reproduce, "run_one", fake)
+    lines: list[str] = []
+    table = reproduce.reproduce(
+        tmp_path, "quick", ["four_rooms_nav"], ["gcrl"], [0, 1], lines.append
+    )
+    assert [(s.method, seed) for s, seed in trained] == [("gcrl", 0), ("gcrl", 1)]
+    assert lines[0].startswith("[1/2] quick four_rooms_nav gcrl seed 0: training in")
+    text = table.read_text()
+    # the user's two seeds, the shipped figure beside them, the paper's
+    assert (
+        "| four_rooms_nav | gcrl | 0.50 [0.00, 1.00] | 0.00, 1.00 | 10 | 2.04 [1.78, 2.26] (3) |"
+        in text
+    )
+    trained.clear()
+    reproduce.reproduce(tmp_path, "quick", ["four_rooms_nav"], ["gcrl"], [0, 1, 2], lines.append)
+    assert [seed for _, seed in trained] == [2]  # resumed: only the missing seed
+    assert (
+        "recorded in" in lines[-3]
+        and len(records.read(reproduce.records_file(tmp_path, "quick"))) == 3
+    )
+
+
+SMOKE = ["reproduce", "--budget", "smoke", "--methods", "skillset_empowerment", "--seeds", "0"]
+
+
+@pytest.mark.slow  # about 20 s of CPU: two compiles (train, eval)
+def test_smoke_end_to_end(tmp_path: Path, runner) -> None:
+    """Train, score, record and render one smoke run; a second call trains nothing."""
+    result = runner.invoke(app, [*SMOKE, "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    [record] = records.read(tmp_path / "records" / "smoke.jsonl")
+    assert records.validate(dataclasses.asdict(record)) == []
+    assert record.config["name"] == "four_rooms_nav_smoke" and record.config["seed"] == 0
+    assert record.updates == 20 and record.train_wall_s > 0 and len(record.per_repeat) == 2
+    assert record.provenance["jax"] and record.provenance["machine"]
+    provenance = json.loads((tmp_path / record.run_dir / "provenance.json").read_text())
+    assert provenance["jaxlib"] == record.provenance["jaxlib"]
+    table = (tmp_path / "table1.md").read_text()
+    assert f"| four_rooms_nav | skillset_empowerment | {record.mi_nats:.2f} |" in table
+    assert "skipped" not in result.stdout
+
+    again = runner.invoke(app, [*SMOKE, "--out", str(tmp_path)])
+    assert again.exit_code == 0 and "recorded in" in again.stdout
+    assert "training in" not in again.stdout
+
+
+@pytest.mark.slow
+def test_a_lost_record_is_rebuilt_without_retraining(tmp_path: Path, runner) -> None:
+    """Killed between training and recording: the next call resumes the finished run, reuses
+    its evaluation and writes the record."""
+    assert runner.invoke(app, [*SMOKE, "--out", str(tmp_path)]).exit_code == 0
+    [record] = records.read(tmp_path / "records" / "smoke.jsonl")
+    run = tmp_path / record.run_dir
+    metrics = (run / "metrics.jsonl").read_text()
+    (tmp_path / "records" / "smoke.jsonl").unlink()
+    third = runner.invoke(app, [*SMOKE, "--out", str(tmp_path)])
+    assert third.exit_code == 0, third.output
+    assert (run / "metrics.jsonl").read_text() == metrics  # not retrained
+    assert len((run / "eval.jsonl").read_text().splitlines()) == 1  # not re-evaluated
+    [again] = records.read(tmp_path / "records" / "smoke.jsonl")
+    assert again.mi_nats == record.mi_nats
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--budget", "nope"], "--budget nope: unknown"),
+        (["--seeds", "a,1"], "--seeds a,1: not integers"),
+        (["--domains", "mars"], "--domains mars: unknown"),
+    ],
+)
+def test_bad_options_are_one_line(runner, tmp_path: Path, extra: list[str], message: str) -> None:
+    result = runner.invoke(app, ["reproduce", "--out", str(tmp_path), *extra])
+    assert result.exit_code == 2
+    [line] = result.stderr.splitlines()
+    assert line.startswith("secli: error: ") and message in line
