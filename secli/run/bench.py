@@ -3,10 +3,13 @@
 For each size factor k (every policy hidden width times k, so |π| grows about k-fold for one
 hidden layer) and each device count D, it compiles the jitted update (compile time reported
 apart), runs one warm-up and times the median of `repeats` updates.  For Skillset Empowerment
-it also counts the update's matrix-multiply FLOPs from the network shapes (`update_flops`; XLA's
-`cost_analysis` counts a loop body once, not once per iteration, so it undercounts the n-step
-rollouts) and reports the achieved FLOP/s against this machine's dense float32 `jnp.dot`
-throughput measured in the same run.  Run it alone: other work on the machine skews the times.
+it also counts what the update evaluates: the candidates of the coordinates it draws
+(`evaluated_coordinates`: all |π|, or `coordinates_per_update` of them), their rollouts
+(`rollouts_per_update`) and matrix-multiply FLOPs from the network shapes (`update_flops`;
+XLA's `cost_analysis` counts a loop body once, not once per iteration, so it undercounts the
+n-step rollouts), and reports the achieved FLOP/s against this machine's dense float32
+`jnp.dot` throughput measured in the same run.  Run it alone: other work on the machine skews
+the times.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import jax
 import jax.numpy as jnp
 
 from secli.config import PipelineConfig, load_pipeline
+from secli.errors import UserError
 from secli.run.machine import describe_machine
 
 
@@ -35,19 +39,32 @@ def matmul_flops_per_s(n: int = 1024, repeats: int = 10) -> float:
     return 2 * n**3 / statistics.median(times)
 
 
+def evaluated_coordinates(algo: Any) -> int:
+    """The π coordinates k whose antithetic pairs one update evaluates: `coordinates_per_update`
+    when it is in (0, |π|), else all |π| (as `SkillsetEmpowerment._coordinates`)."""
+    k = algo.hp.coordinates_per_update
+    return k if 0 < k < algo.num_params else algo.num_params
+
+
+def rollouts_per_update(algo: Any) -> int:
+    """Skills rolled out per update, (2k + 3)·B: the k antithetic pairs, the greedy skillset
+    and the φ pair, B skills each."""
+    return (2 * evaluated_coordinates(algo) + 3) * algo.hp.batch
+
+
 def update_flops(algo: Any) -> float:
     """Matrix-multiply FLOPs (2 per multiply-add) of one Skillset Empowerment update.
 
-    Counts the policy forward passes of every rollout step ((2|π| + 3)·B skills: the antithetic
-    pairs, the greedy skillset and the φ pair), the base posterior's scoring and training (a
+    Counts the policy forward passes of every rollout step (`rollouts_per_update`: (2k + 3)·B
+    skills for the k evaluated coordinates), the base posterior's scoring and training (a
     backward pass costs two forward passes), and the candidates' scoring and refits; the actors,
     critics and environment are left out (each under 1 % on four_rooms_nav).  For keypoint
     networks on a layered env the count is that of rendered images, an overstatement: the
     candidates' keypoints are then computed from shared backgrounds (`secli.core.nets`).
     """
-    hp, num, n = algo.hp, algo.num_params, algo.horizon
+    hp, num, n = algo.hp, evaluated_coordinates(algo), algo.horizon
     batch, post_macs = hp.batch, algo.post_spec.macs
-    rollouts = n * (2 * num + 3) * batch * algo.policy_spec.macs
+    rollouts = n * rollouts_per_update(algo) * algo.policy_spec.macs
     base = (1 + 3 * hp.posterior_steps) * batch * post_macs
     candidates = (2 * num + 2) * batch * post_macs
     if hp.posterior == "candidate" and hp.candidate_fit == "head":
@@ -86,9 +103,14 @@ def time_update(cfg: PipelineConfig, devices: int, repeats: int) -> dict[str, An
         "ms_per_update": 1000 * sec,
     }
     if cfg.method.id == "skillset_empowerment":
-        flops = update_flops(compiled.algo)
-        skills = (2 * compiled.algo.num_params + 3) * cfg.method.batch
-        row.update(rollouts_per_s=skills / sec, flops_per_update=flops, flops_per_s=flops / sec)
+        algo = compiled.algo
+        flops = update_flops(algo)
+        row.update(
+            coordinates=evaluated_coordinates(algo),
+            rollouts_per_s=rollouts_per_update(algo) / sec,
+            flops_per_update=flops,
+            flops_per_s=flops / sec,
+        )
     return row
 
 
@@ -102,6 +124,12 @@ def bench(
 ) -> dict[str, Any]:
     """Time `pipeline` at every (size factor, device count); returns the JSON-able result."""
     base = load_pipeline(pipeline, overrides)
+    available = len(jax.devices())
+    if max(devices) > available:
+        raise UserError(
+            f"--devices {max(devices)}: this machine has {available} device(s)"
+            f" ({jax.devices()[0].platform}); give at most {available}"
+        )
     peak = matmul_flops_per_s()
     rows = []
     for k in sizes:
@@ -135,15 +163,18 @@ def to_markdown(result: dict[str, Any]) -> str:
         f"{result['pipeline']} on {result['machine']} ({result['device_kind']}), jax"
         f" {result['jax']}; matmul {result['matmul_flops_per_s'] / 1e9:.1f} GFLOP/s",
         "",
-        "| \\|π\\| | devices | compile s | ms/update | × time | × \\|π\\| | GFLOP/s | of matmul |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| \\|π\\| | k | devices | compile s | ms/update | × time | × \\|π\\| | rollouts/s"
+        " | GFLOP/s | of matmul |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in result["rows"]:
         flops = f"{r['flops_per_s'] / 1e9:.1f}" if "flops_per_s" in r else "–"
         frac = f"{100 * r['fraction_of_matmul']:.0f} %" if "fraction_of_matmul" in r else "–"
+        rollouts = f"{r['rollouts_per_s']:.3g}" if "rollouts_per_s" in r else "–"
         lines.append(
-            f"| {r['num_params']} | {r['devices']} | {r['compile_s']:.1f} |"
+            f"| {r['num_params']} | {r.get('coordinates', '–')} | {r['devices']} |"
+            f" {r['compile_s']:.1f} |"
             f" {r['ms_per_update']:.1f} | {r['time_ratio']:.2f} | {r['params_ratio']:.2f} |"
-            f" {flops} | {frac} |"
+            f" {rollouts} | {flops} | {frac} |"
         )
     return "\n".join(lines) + "\n"
