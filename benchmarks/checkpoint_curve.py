@@ -1,37 +1,34 @@
-"""Score the kept checkpoints of a `secli train` run: a learning curve by update count.
+"""Score the kept checkpoints of a run: a learning curve, one benchmark record per checkpoint.
 
-    secli train pipelines/four_rooms_nav_quick.yaml --set train.updates=80000 \
-        --set train.checkpoint_every=10000 --set train.keep=10 --run-dir /tmp/nav
-    python benchmarks/checkpoint_curve.py /tmp/nav --label decay-s0 \
-        --out benchmarks/results/four_rooms_nav_20min.jsonl
+    secli train pipelines/four_rooms_nav.yaml --set train.keep=1000 --run-dir /tmp/nav
+    python benchmarks/checkpoint_curve.py /tmp/nav --name nav-curve --out curves/nav.jsonl
 
-`--minutes 5 10 20` scores only update 0, the last checkpoint within each mark and the last one.
-Each checkpoint is scored by the run's evaluation protocol (`secli eval RUN --step N`, which
-also appends to RUN/eval.jsonl) and one line per checkpoint, in `train_eval.py`'s format, is
-appended to --out.  Training minutes and ms/update come from the run's metrics.jsonl: they are
-the run's own wall clock, so they mean something only if the run had the machine to itself.
+Each checkpoint is scored by the run's evaluation protocol (as `secli eval RUN --step N`, which
+also appends to RUN/eval.jsonl; an evaluation already there is reused) and appended to --out as
+one `secli.run.records.Record` (budget = --name).  `--minutes 5 10 20` scores only update 0,
+the last checkpoint within each mark and the last one.  Training minutes come from the run's
+metrics.jsonl: the run's own wall clock, meaningful only if it had the machine to itself.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
-from types import SimpleNamespace
 
-from train_eval import append_line, curve_line
-
-from secli.config import load_pipeline
+from secli.run import records
 from secli.run.checkpoint import Checkpoints
-from secli.run.evaluate import evaluate_run
 from secli.run.jsonl import read_records
-from secli.run.run_dir import CHECKPOINTS, CONFIG, METRICS
+from secli.run.reproduce import PROVENANCE, score
+from secli.run.run_dir import CHECKPOINTS, METRICS
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("run_dir", type=Path)
-    ap.add_argument("--label", default="")
-    ap.add_argument("--out", required=True)
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("run_dir", type=Path, help="a run directory made by `secli train`")
+    ap.add_argument("--name", required=True, help="the curve's name (the records' budget)")
+    ap.add_argument("--out", type=Path, required=True, help="records file to append to")
+    ap.add_argument("--samples", type=int, help="evaluation samples (default: the run's eval)")
     ap.add_argument("--repeats", type=int, help="evaluation repeats (default: the run's eval)")
     ap.add_argument(
         "--minutes",
@@ -41,23 +38,21 @@ def main() -> None:
         " and the last checkpoint (default: every kept checkpoint)",
     )
     args = ap.parse_args()
-    cfg = load_pipeline(args.run_dir / CONFIG)
     wall = {0: 0.0} | {r["update"]: r["wall_s"] for r in read_records(args.run_dir / METRICS)}
     with Checkpoints(args.run_dir / CHECKPOINTS) as ckpt:
         steps = ckpt.steps()
     if args.minutes:
         steps = sorted({0, steps[-1]} | {_last_within(steps, wall, 60 * m) for m in args.minutes})
-    previous = None
+    earlier = args.run_dir / PROVENANCE
+    made = json.loads(earlier.read_text()) if earlier.is_file() else {}
+    pipeline, sets = made.get("pipeline", "unknown"), made.get("overrides", [])
+    done = {r.updates for r in records.read(args.out) if r.budget == args.name}
     for step in steps:
-        r = evaluate_run(args.run_dir, step=step, repeats=args.repeats)
-        seconds = wall[max(u for u in wall if u <= step)]  # the last log line at or before it
-        ms = None
-        if previous is not None and step in wall:
-            ms = 1000 * (seconds - wall[previous]) / (step - previous)
-        keys = ("mi_nats", "mi_stderr", "mi_underlying_nats", "phi")
-        result = SimpleNamespace(**{k: r[k] for k in keys})
-        append_line(args.out, curve_line(cfg, cfg.name, args.label, [], step, seconds, result, ms))
-        previous = step if step in wall else previous
+        if step in done:
+            continue
+        record = score(args.run_dir, step, args.name, pipeline, sets, args.samples, args.repeats)
+        records.append(args.out, record)
+        print(f"{args.run_dir} update {step}: {record.mi_nats:.3f} nats", flush=True)
 
 
 def _last_within(steps: list[int], wall: dict[int, float], seconds: float) -> int:

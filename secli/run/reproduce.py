@@ -17,6 +17,7 @@ skip a run.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Callable
 from pathlib import Path
@@ -29,7 +30,8 @@ from secli.errors import UserError
 from secli.run import budgets, records, tables
 from secli.run.budgets import NO_CAP, RunSpec
 from secli.run.jsonl import read_records
-from secli.run.run_dir import CHECKPOINTS, CONFIG, EVALS
+from secli.run.records import EQ7
+from secli.run.run_dir import CHECKPOINTS, CONFIG, EVALS, METRICS
 
 PIPELINES = tables.ROOT / "pipelines"
 PROVENANCE = "provenance.json"
@@ -126,7 +128,6 @@ def run_one(
     out: Path, budget: str, spec: RunSpec, seed: int, console: Any = None
 ) -> records.Record:
     """Train (or resume) and score one run; write its provenance; return its record."""
-    from secli.run.evaluate import evaluate_run
     from secli.run.train import train
 
     where = run_dir(out, budget, spec, seed)
@@ -134,43 +135,77 @@ def run_one(
     cfg = load_pipeline(pipeline_path(spec), sets)
     resume = (where / CHECKPOINTS).is_dir()
     trained = train(cfg, where, resume=resume, force=not resume, console=console)
-    scored = [r for r in read_records(where / EVALS) if r["update"] == trained.update]
-    wanted = (spec.eval_samples or cfg.eval.samples, spec.eval_repeats or cfg.eval.repeats)
-    scored = [r for r in scored if (r["samples"], r["repeats"]) == wanted]
-    result = scored[-1] if scored else None
-    if result is None:
-        result = evaluate_run(where, samples=wanted[0], repeats=wanted[1])
+    record = score(
+        where, trained.update, budget, spec.pipeline, sets, spec.eval_samples, spec.eval_repeats
+    )
+    record = dataclasses.replace(
+        record, train_wall_s=trained.wall_s, run_dir=str(where.relative_to(out))
+    )
+    if (record.domain, record.method) != (spec.domain, spec.method):
+        raise UserError(f"{spec.pipeline}: trains {record.domain} / {record.method}, not {spec}")
+    return record
+
+
+def score(
+    where: Path,
+    step: int,
+    budget: str,
+    pipeline: str,
+    sets: list[str],
+    samples: int | None = None,
+    repeats: int | None = None,
+) -> records.Record:
+    """The record of checkpoint `step` of the run in `where`: its evaluation at (`samples`,
+    `repeats`, default the run's eval section) from eval.jsonl if there, else `secli eval`'s;
+    the training wall clock of the last metrics line at or before `step`.  Writes the
+    process's provenance into `where/provenance.json`."""
+    from secli.run.evaluate import evaluate_run
+
     config = yaml.safe_load((where / CONFIG).read_text(encoding="utf-8"))
+    wanted = (samples or config["eval"]["samples"], repeats or config["eval"]["repeats"])
+    scored = [
+        r
+        for r in read_records(where / EVALS)
+        if r["update"] == step and (r.get("samples"), r.get("repeats")) == wanted
+    ]
+    result = (
+        scored[-1]
+        if scored
+        else evaluate_run(where, step=step, samples=wanted[0], repeats=wanted[1])
+    )
+    wall = [r["wall_s"] for r in read_records(where / METRICS) if r["update"] <= step]
     prov = records.provenance()
     (where / PROVENANCE).write_text(
-        json.dumps({**prov, "budget": budget, "overrides": sets}, indent=1) + "\n",
+        json.dumps({**prov, "budget": budget, "pipeline": pipeline, "overrides": sets}, indent=1)
+        + "\n",
         encoding="utf-8",
     )
-    repeats = [float(v) for v in result["per_repeat"]]
+    method = config["method"]["id"]
+    if method == budgets.OURS and config["method"].get("posterior") == "current":
+        method = EQ7
     return records.Record(
         version=records.SCHEMA_VERSION,
         budget=budget,
-        domain=spec.domain,
-        method=spec.method,
-        seed=seed,
-        pipeline=spec.pipeline,
-        overrides=sets,
+        domain=config["env"]["id"],
+        method=method,
+        seed=config["seed"],
+        pipeline=pipeline,
+        overrides=list(sets),
         config=config,
         config_hash=records.config_hash(config),
-        updates=trained.update,
-        train_wall_s=trained.wall_s,
+        updates=step,
+        train_wall_s=wall[-1] if wall else None,
         eval={
             "samples": result["samples"],
             "repeats": result["repeats"],
             "seed": result["seed"],
             "checkpoint_update": result["update"],
-            "score": spec.score,
         },
         mi_nats=float(result["mi_nats"]),
         mi_stderr=float(result["mi_stderr"]),
-        per_repeat=repeats,
+        per_repeat=[float(v) for v in result["per_repeat"]],
         no_information_nats=float(result["no_information_nats"]),
-        run_dir=str(where.relative_to(out)),
+        run_dir=str(where),
         provenance=prov,
     )
 

@@ -10,7 +10,7 @@ prints a markdown table of their differences:
     head refits          the candidate posteriors' refits and scores (eqs. 16-17)
     rest                 greedy and φ rollouts, base posterior steps, critics, actors
 
-    python benchmarks/profile_update.py pipelines/qr_nav.yaml [--set KEY=VALUE ...]
+    python benchmarks/probes/profile_update.py pipelines/qr_nav.yaml [--set KEY=VALUE ...]
 
 Run it alone: other work on the machine skews the times.
 """
@@ -44,7 +44,9 @@ def median_ms(fn, *args, repeats: int) -> float:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("pipeline")
     ap.add_argument("--set", dest="overrides", action="append", default=[])
     ap.add_argument("--repeats", type=int, default=11)

@@ -1,6 +1,6 @@
 """How far a run's skillset is from what a diagonal-Gaussian posterior could read, on a grid env.
 
-    python benchmarks/posterior_ceiling.py RUN_DIR [--samples 65536]
+    python benchmarks/probes/posterior_ceiling.py RUN_DIR [--samples 65536]
 
 Rolls out the run's latest skillset and prints: how many underlying states the env can reach in
 n steps from its start (breadth-first over every discretised action; its log bounds any
@@ -72,7 +72,9 @@ def reachable_states(env: Any, env_params: Any) -> int:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("run_dir")
     ap.add_argument("--samples", type=int, default=65536)
     args = ap.parse_args()

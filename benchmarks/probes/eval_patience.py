@@ -1,6 +1,6 @@
 """How the evaluation posterior's early stopping moves the held-out Ĩ of kept checkpoints.
 
-    python benchmarks/eval_patience.py RUN_DIR [--steps 50000 100000] [--patience 8 24] \
+    python benchmarks/probes/eval_patience.py RUN_DIR [--steps 50000 100000] [--patience 8 24] \
         [--out FILE.jsonl]
 
 For each checkpoint (default: every kept one) and each patience (validation checks of 250 steps
@@ -26,7 +26,9 @@ from secli.run.run_dir import CHECKPOINTS, load_skillset
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("run_dir")
     ap.add_argument("--steps", type=int, nargs="+", help="checkpoints (default: every kept one)")
     ap.add_argument("--patience", type=int, nargs="+", default=[8, 24])

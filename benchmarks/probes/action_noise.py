@@ -1,6 +1,6 @@
 """How much of a run's skillset its policy's action noise σ0 costs (a diagnostic).
 
-    python benchmarks/action_noise.py RUN_DIR [--sigma0 0.1 0.05 0] [--out FILE.jsonl]
+    python benchmarks/probes/action_noise.py RUN_DIR [--sigma0 0.1 0.05 0] [--out FILE.jsonl]
 
 For the run's latest skillset, at each σ0, from `--repeats` rollouts of each of `--skills` fixed
 skills (different environment keys and action noise each time): the plug-in H(S_n | Z) of the
@@ -20,7 +20,6 @@ from collections import Counter
 
 import jax
 import numpy as np
-from train_eval import append_line
 
 from secli.core.evaluate import evaluate, sample_skillset
 from secli.run.evaluate import eval_settings
@@ -46,7 +45,9 @@ def relative_spread(states: np.ndarray) -> list[float]:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("run_dir")
     ap.add_argument("--sigma0", type=float, nargs="+", default=[0.1, 0.05, 0.0])
     ap.add_argument("--skills", type=int, default=1024)
@@ -98,10 +99,10 @@ def main() -> None:
             "mi_underlying_nats": round(r.mi_underlying_nats, 4),
             "samples": sk.cfg.eval.samples,
         }
+        print(json.dumps(line), flush=True)
         if args.out:
-            append_line(args.out, line)
-        else:
-            print(json.dumps(line), flush=True)
+            with open(args.out, "a", encoding="utf-8") as f:
+                f.write(json.dumps(line) + "\n")
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """How much of the reachable state space a trained skillset's skills end in.
 
-    python benchmarks/coverage.py RUN_DIR [--samples 65536] [--bins 30] [--out FILE]
+    python benchmarks/probes/coverage.py RUN_DIR [--samples 65536] [--bins 30] [--out FILE]
 
 The reachable set is sampled with the env's own dynamics: rollouts from the start whose actions
 ignore the state, N(0, σ²) per step and dimension (clipped by the env) at σ = 0.5 (spread) and
@@ -19,7 +19,6 @@ import json
 import jax
 import jax.numpy as jnp
 import numpy as np
-from train_eval import append_line
 
 from secli.core.evaluate import sample_skillset
 from secli.run.run_dir import load_skillset
@@ -42,7 +41,9 @@ def plugin_entropy(cells: np.ndarray) -> float:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("run_dir")
     ap.add_argument("--samples", type=int, default=65536)
     ap.add_argument("--bins", type=int, default=30)
@@ -98,10 +99,10 @@ def main() -> None:
         "reachable_entropy_nats": round(plugin_entropy(reach_cells), 4),
         "log_reachable_cells": round(float(np.log(reachable.size)), 4),
     }
+    print(json.dumps(line), flush=True)
     if args.out:
-        append_line(args.out, line)
-    else:
-        print(json.dumps(line), flush=True)
+        with open(args.out, "a", encoding="utf-8") as f:
+            f.write(json.dumps(line) + "\n")
 
 
 if __name__ == "__main__":

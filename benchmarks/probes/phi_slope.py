@@ -1,6 +1,6 @@
 """Where φ went and which way its critic pointed, by quarter of a `secli train` run.
 
-    python benchmarks/phi_slope.py RUN_DIR [RUN_DIR ...] [--parts 4]
+    python benchmarks/probes/phi_slope.py RUN_DIR [RUN_DIR ...] [--parts 4]
 
 For each part of each run's metrics.jsonl (log lines split into `--parts` equal parts): the
 first and last logged φ, the mean of the φ critic's slope dĨ/dφ (nats per unit φ, the
@@ -22,7 +22,9 @@ from secli.run.run_dir import METRICS
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("run_dirs", type=Path, nargs="+")
     ap.add_argument("--parts", type=int, default=4)
     args = ap.parse_args()

@@ -1,0 +1,41 @@
+"""Every benchmark script answers --help (usage, options with their help) without running."""
+
+from __future__ import annotations
+
+import runpy
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCHMARKS = Path(__file__).parents[1] / "benchmarks"
+SCRIPTS = sorted([*BENCHMARKS.glob("*.py"), *BENCHMARKS.glob("probes/*.py")])
+
+
+def test_the_scripts_are_where_the_index_says() -> None:
+    index = (BENCHMARKS / "probes" / "README.md").read_text(encoding="utf-8")
+    for path in [*BENCHMARKS.glob("probes/*.py"), *BENCHMARKS.glob("probes/*.sh")]:
+        assert f"`{path.name}`" in index, f"{path.name} is not in benchmarks/probes/README.md"
+    assert {p.name for p in BENCHMARKS.glob("*.py")} == {
+        "checkpoint_curve.py",
+        "migrate_records.py",
+        "table1.py",
+    }
+
+
+@pytest.mark.parametrize("script", SCRIPTS, ids=lambda p: p.name)
+def test_script_answers_help(script: Path, monkeypatch, capsys) -> None:
+    monkeypatch.setattr(sys, "argv", [str(script), "--help"])
+    monkeypatch.syspath_prepend(str(script.parent))
+    with pytest.raises(SystemExit) as done:
+        runpy.run_path(str(script), run_name="__main__")
+    assert done.value.code in (0, None)
+    out = capsys.readouterr().out
+    assert "usage:" in out.lower() and "--help" in out
+
+
+def test_shell_probe_answers_help() -> None:
+    script = BENCHMARKS / "probes" / "qr_keypoint.sh"
+    done = subprocess.run(["bash", str(script), "--help"], capture_output=True, text=True)
+    assert done.returncode == 0 and "qr_keypoint.sh OUT" in done.stdout
