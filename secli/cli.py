@@ -631,7 +631,9 @@ def reproduce(
         raise UserError(
             f"--seeds {','.join(seeds or [])}: not integers, e.g. --seeds 0,1,2"
         ) from None
-    again = shlex.join(["secli", "reproduce", "--budget", budget, "--out", str(out)])
+    chosen = [("--domains", domains), ("--methods", methods), ("--seeds", seeds)]
+    again = ["secli", "reproduce", "--budget", budget, "--out", str(out)]
+    again = shlex.join([*again, *(a for o, v in chosen if v for a in (o, ",".join(v)))])
     try:
         table = run_reproduce(
             out,
@@ -644,9 +646,7 @@ def reproduce(
         )
     except Interrupted as e:
         saved = "checkpoint saved" if e.saved else e.why_not
-        typer.echo(
-            f"interrupted at update {e.update}; {saved}; continue with: {again} ...", err=True
-        )
+        typer.echo(f"interrupted at update {e.update}; {saved}; continue with: {again}", err=True)
         raise typer.Exit(130) from None
     typer.echo(table.read_text(encoding="utf-8"))
     typer.echo(f"written: {table}")

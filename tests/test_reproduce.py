@@ -99,6 +99,37 @@ def test_driver_trains_what_the_folder_lacks_never_the_shipped(tmp_path, monkeyp
     )
 
 
+def test_cli_options_repeat_or_take_comma_lists(runner, tmp_path: Path, monkeypatch) -> None:
+    ran = []
+    monkeypatch.setattr(
+        reproduce, "run_one", lambda *a, **k: ran.append((a[2].method, a[3])) or _fake(*a, **k)
+    )
+    args = ["reproduce", "--out", str(tmp_path), "--domains", "four_rooms_nav"]
+    args += ["--methods", "gcrl,vic", "--methods", "skillset_empowerment", "--seeds", "0,1"]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert sorted(ran) == sorted(
+        (m, s) for m in ("gcrl", "vic", "skillset_empowerment") for s in (0, 1)
+    )
+    assert f"written: {tmp_path / 'table1.md'}" in result.stdout
+
+
+def test_an_interrupt_names_the_command_that_continues(runner, tmp_path: Path, monkeypatch) -> None:
+    from secli.run.train import Interrupted
+
+    def stop(*args, **kwargs):
+        raise Interrupted(7, tmp_path, True)
+
+    monkeypatch.setattr(reproduce, "run_one", stop)
+    args = ["reproduce", "--out", str(tmp_path), "--methods", "gcrl", "--seeds", "3"]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 130
+    assert " ".join(result.stderr.split()) == (
+        f"interrupted at update 7; checkpoint saved; continue with: secli reproduce --budget"
+        f" quick --out {tmp_path} --methods gcrl --seeds 3"
+    )
+
+
 SMOKE = ["reproduce", "--budget", "smoke", "--methods", "skillset_empowerment", "--seeds", "0"]
 
 
