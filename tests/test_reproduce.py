@@ -171,6 +171,29 @@ def test_a_lost_record_is_rebuilt_without_retraining(tmp_path: Path, runner) -> 
     assert again.mi_nats == record.mi_nats
 
 
+@pytest.mark.slow
+def test_checkpoint_curve_scores_kept_checkpoints_as_records(tmp_path: Path, runner) -> None:
+    import subprocess
+    import sys
+
+    from secli.run.checkpoint import Checkpoints
+
+    assert runner.invoke(app, [*SMOKE, "--out", str(tmp_path)]).exit_code == 0
+    [record] = records.read(tmp_path / "records" / "smoke.jsonl")
+    script = tables.ROOT / "benchmarks" / "checkpoint_curve.py"
+    curve = tmp_path / "curve.jsonl"
+    args = [sys.executable, str(script), str(tmp_path / record.run_dir), "--name", "curve"]
+    done = subprocess.run([*args, "--out", str(curve)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    points = records.read(curve)
+    with Checkpoints(tmp_path / record.run_dir / "checkpoints") as kept:
+        assert [p.updates for p in points] == kept.steps() and points[0].updates == 0
+    assert points[-1].mi_nats == record.mi_nats  # the driver's evaluation, reused
+    assert points[-1].pipeline == "four_rooms_nav_smoke.yaml" and points[-1].train_wall_s > 0
+    again = subprocess.run([*args, "--out", str(curve)], capture_output=True, text=True)
+    assert again.returncode == 0 and len(records.read(curve)) == len(points)  # resumable
+
+
 @pytest.mark.parametrize(
     "extra, message",
     [
