@@ -16,11 +16,13 @@ import argparse
 import json
 from pathlib import Path
 
+from secli.config import load_pipeline
 from secli.run import records
 from secli.run.checkpoint import Checkpoints
+from secli.run.evaluate import evaluate_run
 from secli.run.jsonl import read_records
 from secli.run.reproduce import PROVENANCE, score
-from secli.run.run_dir import CHECKPOINTS, METRICS
+from secli.run.run_dir import CHECKPOINTS, CONFIG, EVALS, METRICS
 
 
 def main() -> None:
@@ -50,9 +52,22 @@ def main() -> None:
     for step in steps:
         if step in done:
             continue
-        record = score(args.run_dir, step, args.name, pipeline, sets, args.samples, args.repeats)
+        at = dict(samples=args.samples, repeats=args.repeats)
+        if not _evaluated(args.run_dir, step, **at):
+            evaluate_run(args.run_dir, step=step, **at)
+        record = score(args.run_dir, step, args.name, pipeline, sets, **at)
         records.append(args.out, record)
         print(f"{args.run_dir} update {step}: {record.mi_nats:.3f} nats", flush=True)
+
+
+def _evaluated(run_dir: Path, step: int, samples: int | None, repeats: int | None) -> bool:
+    """Whether eval.jsonl has checkpoint `step` at this protocol (None: the run's eval)."""
+    cfg = load_pipeline(run_dir / CONFIG)
+    wanted = (samples or cfg.eval.samples, repeats or cfg.eval.repeats)
+    return any(
+        (r["update"], r.get("samples"), r.get("repeats")) == (step, *wanted)
+        for r in read_records(run_dir / EVALS)
+    )
 
 
 def _last_within(steps: list[int], wall: dict[int, float], seconds: float) -> int:

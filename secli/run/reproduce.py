@@ -128,13 +128,11 @@ def run_one(
     out: Path, budget: str, spec: RunSpec, seed: int, console: Any = None
 ) -> records.Record:
     """Train (or resume) and score one run; write its provenance; return its record."""
-    from secli.run.train import train
-
     where = run_dir(out, budget, spec, seed)
     sets = overrides(spec, seed)
-    cfg = load_pipeline(pipeline_path(spec), sets)
+    cfg = load_pipeline(pipeline_path(spec), [*sets, "stages=[train]"])
     resume = (where / CHECKPOINTS).is_dir()
-    trained = train(cfg, where, resume=resume, force=not resume, console=console)
+    trained = _stage(cfg, where, resume=resume, force=not resume, console=console)
     record = score(
         where, trained.update, budget, spec.pipeline, sets, spec.eval_samples, spec.eval_repeats
     )
@@ -143,6 +141,8 @@ def run_one(
     )
     if (record.domain, record.method) != (spec.domain, spec.method):
         raise UserError(f"{spec.pipeline}: trains {record.domain} / {record.method}, not {spec}")
+    made = {**record.provenance, "budget": budget, "pipeline": spec.pipeline, "overrides": sets}
+    (where / PROVENANCE).write_text(json.dumps(made, indent=1) + "\n", encoding="utf-8")
     return record
 
 
@@ -156,11 +156,9 @@ def score(
     repeats: int | None = None,
 ) -> records.Record:
     """The record of checkpoint `step` of the run in `where`: its evaluation at (`samples`,
-    `repeats`, default the run's eval section) from eval.jsonl if there, else `secli eval`'s;
-    the training wall clock of the last metrics line at or before `step`.  Writes the
-    process's provenance into `where/provenance.json`."""
-    from secli.run.evaluate import evaluate_run
-
+    `repeats`, default the run's eval section) from eval.jsonl, else (the latest checkpoint
+    only) the pipeline's eval stage; the training wall clock of the last metrics line at or
+    before `step`; this process's provenance."""
     config = yaml.safe_load((where / CONFIG).read_text(encoding="utf-8"))
     wanted = (samples or config["eval"]["samples"], repeats or config["eval"]["repeats"])
     scored = [
@@ -168,18 +166,16 @@ def score(
         for r in read_records(where / EVALS)
         if r["update"] == step and (r.get("samples"), r.get("repeats")) == wanted
     ]
-    result = (
-        scored[-1]
-        if scored
-        else evaluate_run(where, step=step, samples=wanted[0], repeats=wanted[1])
-    )
+    if not scored and step != _latest_checkpoint(where):
+        raise UserError(
+            f"{where}: update {step} is not evaluated (`secli eval {where} --step {step}`)"
+        )
+    if not scored:
+        protocol = [f"eval.samples={wanted[0]}", f"eval.repeats={wanted[1]}", "stages=[eval]"]
+        scored = [_stage(load_pipeline(where / CONFIG, protocol), where)]
+    result = scored[-1]
     wall = [r["wall_s"] for r in read_records(where / METRICS) if r["update"] <= step]
     prov = records.provenance()
-    (where / PROVENANCE).write_text(
-        json.dumps({**prov, "budget": budget, "pipeline": pipeline, "overrides": sets}, indent=1)
-        + "\n",
-        encoding="utf-8",
-    )
     method = config["method"]["id"]
     if method == budgets.OURS and config["method"].get("posterior") == "current":
         method = EQ7
@@ -208,6 +204,22 @@ def score(
         run_dir=str(where),
         provenance=prov,
     )
+
+
+def _stage(cfg: Any, where: Path, **kwargs: Any) -> Any:
+    """Run the one stage `cfg.stages` names in `where` (`run_pipeline`); return its result."""
+    from secli.run.pipeline import run_pipeline
+
+    results: list[Any] = []
+    run_pipeline(cfg, where, report=lambda stage, result: results.append(result), **kwargs)
+    return results[-1]
+
+
+def _latest_checkpoint(where: Path) -> int:
+    from secli.run.checkpoint import Checkpoints
+
+    with Checkpoints(where / CHECKPOINTS) as kept:
+        return kept.steps()[-1]
 
 
 def write_table(out: Path) -> Path:
