@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import pytest
@@ -62,3 +63,12 @@ def test_table_cells_come_from_the_records(tmp_path: Path) -> None:
 
 def test_shipped_records_are_read() -> None:
     assert len(read(tables.SHIPPED / "quick.jsonl")) == 44
+
+
+def test_one_record_per_run_the_latest_checkpoint() -> None:
+    [first, *_] = tables.shipped("quick")
+    curve = [dataclasses.replace(first, updates=u, mi_nats=m) for u, m in [(20, 2.0), (10, 1.0)]]
+    tie = dataclasses.replace(first, updates=20, mi_nats=3.0)
+    other_run = dataclasses.replace(first, run_dir="elsewhere", updates=5, mi_nats=0.5)
+    picked = tables.latest([*curve, tie, other_run])
+    assert sorted(r.mi_nats for r in picked) == [0.5, 3.0]
