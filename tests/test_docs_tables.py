@@ -72,3 +72,15 @@ def test_one_record_per_run_the_latest_checkpoint() -> None:
     other_run = dataclasses.replace(first, run_dir="elsewhere", updates=5, mi_nats=0.5)
     picked = tables.latest([*curve, tie, other_run])
     assert sorted(r.mi_nats for r in picked) == [0.5, 3.0]
+
+
+def test_write_then_check(tmp_path: Path, monkeypatch, capsys) -> None:
+    doc = tmp_path / "page.md"
+    doc.write_text("<!-- secli:table table1:converged -->\nold\n<!-- /secli:table -->\n")
+    monkeypatch.setattr(tables, "ROOT", tmp_path)
+    monkeypatch.setattr(tables, "doc_files", lambda: [doc])
+    monkeypatch.setattr(tables, "TABLE1_MD", tmp_path / "table1.md")
+    assert tables.main(["--check"]) == 1 and "old" in doc.read_text()
+    assert tables.main(["--write"]) == 0 and "old" not in doc.read_text()
+    assert tables.main(["--check"]) == 0
+    assert "out of date: page.md" in capsys.readouterr().out

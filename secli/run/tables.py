@@ -205,8 +205,8 @@ def shipped(budget: str) -> list[Record]:
 
 
 def _block(budget: str) -> str:
-    path = (SHIPPED / f"{budget}.jsonl").relative_to(ROOT)
-    return render_table1(shipped(budget), budget, source=str(path))
+    source = f"benchmarks/results/records/{budget}.jsonl"  # as a reader of the repo sees it
+    return render_table1(shipped(budget), budget, source=source)
 
 
 BLOCKS = {f"table1:{b}": (lambda b=b: _block(b)) for b in ("quick", "converged")}
