@@ -88,6 +88,8 @@ def test_append_read_round_trip_and_a_cut_last_line(tmp_path: Path) -> None:
     with path.open("a") as f:
         f.write('{"version": 1, "bud')  # a crash mid-write
     assert [r.seed for r in read(path)] == [0, 1]
+    append(path, make(seed=2))  # the cut line is dropped, not glued to the new one
+    assert [r.seed for r in read(path)] == [0, 1, 2]
     with pytest.raises(ValueError):
         append(path, make(seed="x"))
 

@@ -155,11 +155,17 @@ def read(path: Path) -> list[Record]:
 
 
 def append(path: Path, record: Record) -> None:
-    """Append `record` as one line to `path` (created with its folder), flushed to disk."""
+    """Append `record` as one line to `path` (created with its folder), flushed to disk; a last
+    line cut short by a crash is dropped first, so the file stays one record per line."""
     problems = validate(dataclasses.asdict(record))
     if problems:
         raise ValueError(f"invalid record: {'; '.join(problems)}")
     path.parent.mkdir(parents=True, exist_ok=True)
+    if path.is_file():
+        data = path.read_bytes()
+        if data and not data.endswith(b"\n"):
+            with path.open("r+b") as f:
+                f.truncate(data.rfind(b"\n") + 1)
     with path.open("a", encoding="utf-8") as f:
         f.write(record.to_json() + "\n")
         f.flush()
