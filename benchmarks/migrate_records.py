@@ -9,8 +9,8 @@ the run directory, domain, method, seed, update and Ĩ, so a migrated record has
 per-repeat values and (mostly) no machine: `migrated_from` names the source line, the pipeline
 and overrides are those the old harness (`table1.py` BUDGETS) gave that run directory name,
 and `provenance.recorded_in` is the commit that added the line (`git blame`).  `--check`
-compares instead of writing (exit 1 on a difference).  Files it does not read stay in
-`archive/` (see its README.md).
+compares instead of writing (exit 1 on a difference; `recorded_in` aside).  Files it does not
+read stay in `archive/` (see its README.md).
 """
 
 from __future__ import annotations
@@ -135,6 +135,15 @@ def migrate(budget: str, source: Path) -> list[Record]:
     return records
 
 
+def _comparable(text: str) -> list[dict]:
+    """The records of `text` without `provenance.recorded_in`, which a history rewrite (a
+    squash or rebase) changes."""
+    rows = [json.loads(line) for line in text.splitlines()]
+    for row in rows:
+        row["provenance"].pop("recorded_in", None)
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--check", action="store_true", help="compare with the records; write none")
@@ -144,7 +153,9 @@ def main() -> None:
         text = "".join(r.to_json() + "\n" for r in migrate(budget, ARCHIVE / name))
         out = RECORDS / f"{budget}.jsonl"
         if args.check:
-            differ |= not out.is_file() or out.read_text(encoding="utf-8") != text
+            differ |= not out.is_file() or _comparable(out.read_text(encoding="utf-8")) != (
+                _comparable(text)
+            )
             continue
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(text, encoding="utf-8")

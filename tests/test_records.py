@@ -104,6 +104,7 @@ def test_a_bad_middle_line_is_a_user_error(tmp_path: Path) -> None:
         read(path)
 
 
+@pytest.mark.skipif(records.git_commit(ROOT) is None, reason="needs a git checkout (git blame)")
 def test_migration_reproduces_the_committed_records() -> None:
     script = ROOT / "benchmarks" / "migrate_records.py"
     done = subprocess.run([sys.executable, str(script), "--check"], cwd=ROOT, timeout=120)
