@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -25,21 +26,25 @@ def collapsed(mi_nats: float, no_information_nats: float) -> bool:
     return mi_nats <= no_information_nats + COLLAPSE_MARGIN_NATS
 
 
-def iqm(values: Sequence[float]) -> float:
-    """Interquartile mean: the mean of the middle half (each quarter's share of an end value
-    weighted fractionally, so any n gives the mean of the 25th-75th percentile mass)."""
-    x = np.sort(np.asarray(values, dtype=float))
-    n = len(x)
+def iqm(values: Sequence[float] | np.ndarray) -> Any:
+    """Interquartile mean over the last axis: the mean of the middle half (an end value's share
+    of the middle half weighted fractionally, so any n gives the mean of the 25th-75th
+    percentile mass).  [..., n] -> [...] (a float for one dimension)."""
+    x = np.sort(np.asarray(values, dtype=float), axis=-1)
+    n = x.shape[-1]
     if n == 0:
         raise ValueError("iqm of no values")
     lo, hi = 0.25 * n, 0.75 * n
     edges = np.arange(n + 1)  # value i covers [i, i + 1) of the n-long ranked line
     weights = np.clip(np.minimum(edges[1:], hi) - np.maximum(edges[:-1], lo), 0.0, None)
-    return float(np.dot(weights, x) / weights.sum())
+    out = x @ weights / weights.sum()
+    return float(out) if out.ndim == 0 else out
 
 
-def median(values: Sequence[float]) -> float:
-    return float(np.median(np.asarray(values, dtype=float)))
+def median(values: Sequence[float] | np.ndarray) -> Any:
+    """Median over the last axis: [..., n] -> [...] (a float for one dimension)."""
+    out = np.median(np.asarray(values, dtype=float), axis=-1)
+    return float(out) if out.ndim == 0 else out
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,24 +64,29 @@ def bootstrap_ci(
     seed: int = 0,
 ) -> Interval:
     """Stratified bootstrap: each of `strata` (e.g. the seeds of one cell, or of each method) is
-    resampled with replacement within itself, `statistic(*strata)` is taken on every
-    resample, and the interval is the (1 ± CONFIDENCE)/2 percentiles.  Seeded: reproducible."""
+    resampled with replacement within itself, `statistic` is taken on every resample, and the
+    interval is the (1 ± CONFIDENCE)/2 percentiles.  `statistic` works over the last axis:
+    given the strata as arrays [samples, n_i] it returns [samples].  Seeded: reproducible."""
     arrays = [np.asarray(s, dtype=float) for s in strata]
     if any(len(a) == 0 for a in arrays):
         raise ValueError("a stratum without values")
     rng = np.random.default_rng(seed)
     draws = [a[rng.integers(0, len(a), size=(samples, len(a)))] for a in arrays]
-    stats = np.array([statistic(*(d[i] for d in draws)) for i in range(samples)])
+    stats = np.asarray(statistic(*draws))
     tail = 50 * (1 - CONFIDENCE)
     lo, hi = np.percentile(stats, [tail, 100 - tail])
     return Interval(float(statistic(*arrays)), float(lo), float(hi))
 
 
-def probability_of_improvement(x: Sequence[float], y: Sequence[float]) -> float:
+def probability_of_improvement(
+    x: Sequence[float] | np.ndarray, y: Sequence[float] | np.ndarray
+) -> Any:
     """P(X > Y) for one run of each drawn at random (ties count half): the Mann-Whitney U over
-    len(x)·len(y)."""
-    a, b = np.asarray(x, dtype=float)[:, None], np.asarray(y, dtype=float)[None, :]
-    return float(np.mean((a > b) + 0.5 * (a == b)))
+    n·m.  x [..., n], y [..., m] -> [...] (a float for one dimension)."""
+    a = np.asarray(x, dtype=float)[..., :, None]
+    b = np.asarray(y, dtype=float)[..., None, :]
+    out = np.mean((a > b) + 0.5 * (a == b), axis=(-2, -1))
+    return float(out) if out.ndim == 0 else out
 
 
 def improvement(
@@ -86,8 +96,8 @@ def improvement(
     runs resampled within each task), as rliable's `probability_of_improvement`."""
     strata = [s for pair in pairs for s in pair]
 
-    def mean_poi(*resampled: np.ndarray) -> float:
+    def mean_poi(*resampled: np.ndarray) -> Any:
         its = zip(resampled[::2], resampled[1::2], strict=True)
-        return float(np.mean([probability_of_improvement(a, b) for a, b in its]))
+        return np.mean([probability_of_improvement(a, b) for a, b in its], axis=0)
 
     return bootstrap_ci(strata, mean_poi, seed=seed)
