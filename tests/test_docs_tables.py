@@ -28,6 +28,19 @@ def test_rewrite_replaces_only_the_block() -> None:
     assert tables.rewrite(new) == new
 
 
+def test_every_block_renders_its_part() -> None:
+    assert set(tables.BLOCKS) == {
+        f"{kind}:{b}"
+        for kind in ("table1", "table1-only", "improvement")
+        for b in ("quick", "converged")
+    }
+    full, table, poi = (
+        tables.BLOCKS[f"{k}:quick"]() for k in ("table1", "table1-only", "improvement")
+    )
+    assert "P(X > Y)" in full and "P(X > Y)" not in table and "P(X > Y)" in poi
+    assert "| four_rooms_nav | vic |" in table and "| four_rooms_nav | vic |" not in poi
+
+
 @pytest.mark.parametrize(
     "doc, message",
     [

@@ -119,10 +119,15 @@ def _machines(records: list[Record]) -> str:
 
 
 def render_table1(
-    records: list[Record], budget: str, reference: list[Record] | None = None, source: str = ""
+    records: list[Record],
+    budget: str,
+    reference: list[Record] | None = None,
+    source: str = "",
+    improvement: bool = True,
 ) -> str:
     """Markdown for `budget`'s records (see the module docstring); `reference` adds a column of
-    the shipped figures; `source` names where the records are."""
+    the shipped figures; `source` names where the records are; `improvement` appends the
+    probability-of-improvement table (`render_improvement`)."""
     records = [r for r in records if r.budget == budget]
     b = BUDGETS[budget]
     cells = _cells(records)
@@ -151,8 +156,14 @@ def render_table1(
             f"| {domain} | {method} | {estimate(runs)} | {_per_seed(runs)} |"
             f" {_updates(runs)} |{ref} {_paper(domain, method)} |"
         )
-    lines += ["", *improvement_lines(cells), *_notes(cells)]
+    lines += ["", *(improvement_lines(cells) if improvement else []), *_notes(cells)]
     return "\n".join(lines) + "\n"
+
+
+def render_improvement(records: list[Record], budget: str) -> str:
+    """Markdown of the probability-of-improvement table alone, for `budget`'s records."""
+    lines = improvement_lines(_cells(r for r in records if r.budget == budget))
+    return "\n".join([f"Budget `{budget}` ({BUDGETS[budget].title}).", "", *lines])
 
 
 def improvement_lines(cells: dict[tuple[str, str], list[Record]]) -> list[str]:
@@ -204,14 +215,23 @@ def shipped(budget: str) -> list[Record]:
     return read(SHIPPED / f"{budget}.jsonl")
 
 
-def _block(budget: str) -> str:
+def _block(budget: str, improvement: bool = True) -> str:
     source = f"benchmarks/results/records/{budget}.jsonl"  # as a reader of the repo sees it
-    return render_table1(shipped(budget), budget, source=source)
+    return render_table1(shipped(budget), budget, source=source, improvement=improvement)
 
 
-BLOCKS = {f"table1:{b}": (lambda b=b: _block(b)) for b in ("quick", "converged")}
-"""The blocks docs may embed: `table1:quick` (Table 1 at 5000 updates / equal wall clock) and
-`table1:converged` (the converged table)."""
+SHIPPED_BUDGETS = ("quick", "converged")
+BLOCKS = {
+    **{f"table1:{b}": (lambda b=b: _block(b)) for b in SHIPPED_BUDGETS},
+    **{f"table1-only:{b}": (lambda b=b: _block(b, improvement=False)) for b in SHIPPED_BUDGETS},
+    **{
+        f"improvement:{b}": (lambda b=b: render_improvement(shipped(b), b)) for b in SHIPPED_BUDGETS
+    },
+}
+"""The blocks docs may embed, per shipped budget B (`quick`: Table 1 at 5000 updates / equal
+wall clock on QR; `converged`): `table1:B` (the table, the probability of improvement, the
+no-information values), `table1-only:B` (without the probability of improvement) and
+`improvement:B` (the probability of improvement alone)."""
 
 
 def rewrite(text: str, where: str = "text") -> str:
@@ -238,7 +258,7 @@ def doc_files(root: Path = ROOT) -> list[Path]:
 
 def table1_md() -> str:
     """benchmarks/results/table1.md: every shipped budget's table."""
-    parts = [f"## Table 1, budget `{b}`\n\n{_block(b)}" for b in ("quick", "converged")]
+    parts = [f"## Table 1, budget `{b}`\n\n{_block(b)}" for b in SHIPPED_BUDGETS]
     head = "<!-- rendered by `python -m secli.run.tables --write`; do not edit -->\n\n"
     return head + "\n".join(parts)
 
