@@ -1,6 +1,6 @@
 """Learning-curve figures of the methods' pages (docs/methods/), drawn from committed records.
 
-Trains nothing: every point is a line of a `benchmarks/results/*.jsonl` record (held-out
+Trains nothing: every point is a line of a `benchmarks/results/archive/*.jsonl` record (held-out
 Ĩ(Z; S_n) in nats by `secli eval`, 8192 samples on four rooms and mountain car, 16384 on QR),
 selected by its `label`.  Writes PNG files into `benchmarks/results/figures/`:
 
@@ -270,7 +270,7 @@ def table1_qr(results: Path, out: Path) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--results", type=Path, default=ROOT / "results")
+    parser.add_argument("--results", type=Path, default=ROOT / "results" / "archive")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "figures")
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
