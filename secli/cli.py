@@ -567,6 +567,101 @@ def _print_hier(s: dict[str, Any]) -> None:
     typer.echo("\n".join(lines))
 
 
+@command
+def reach(
+    run_dir: Annotated[
+        Path,
+        typer.Argument(
+            help="Run directory (its latest checkpoint) or a checkpoint folder RUN/checkpoints/N.",
+            show_default=False,
+        ),
+    ],
+    goals: Annotated[int, typer.Option(min=1, help="Goals drawn from the goal space.")] = 1000,
+    seed: Annotated[int, typer.Option(min=0, help="Random seed of goals and rollouts.")] = 0,
+    step: Annotated[
+        int | None, typer.Option(help="Use the checkpoint of this update.", show_default=False)
+    ] = None,
+    oracle_skills: Annotated[
+        int, typer.Option(min=1, help="Skills M the oracle picks from, per goal.")
+    ] = 1024,
+    oracle_rollouts: Annotated[
+        int, typer.Option(min=1, help="Rollouts R of each of the oracle's skills.")
+    ] = 8,
+    json_output: Annotated[
+        bool, typer.Option("--json", help="Print one JSON object instead of the summary.")
+    ] = False,
+) -> None:
+    """Zero-shot goal reaching: goals mapped to skills, executed once each.
+
+    Draws --goals goals from the domain's goal space, maps each to a skill
+    and runs it for n steps from the start (action and environment noise
+    included); reports the success rate (within the goal space's tolerance)
+    and mean distance of: the method's own map (training posterior; GCRL:
+    its goal-conditioned policy), a fresh posterior q(z | goal) fitted to
+    the skillset's rollouts, random skills, and an oracle (per goal the best
+    of M skills, each rolled out R times).  success_rate is the method's own
+    map where it has one, else the fresh posterior's.  An environment
+    without a goal space (Env.goal_space) is refused.
+
+    Example: secli reach checkpoints/four_rooms_nav_quick --goals 1000 --json
+    """
+    import json
+
+    from secli.run.reach import reach_run
+
+    r = reach_run(
+        run_dir,
+        step=step,
+        goals=goals,
+        seed=seed,
+        oracle_skills=oracle_skills,
+        oracle_rollouts=oracle_rollouts,
+    )
+    if json_output:
+        typer.echo(json.dumps(r))
+    else:
+        _print_reach(r)
+
+
+def _print_reach(r: dict[str, Any]) -> None:
+    def row(label: str, rate: float | None, stderr: float | None, distance: float | None) -> str:
+        if rate is None:
+            return f"  {label:<18} none (the method keeps no map from states to skills)"
+        return f"  {label:<18} success {rate:.3f} ± {stderr:.3f}   mean distance {distance:.3f}"
+
+    lines = [
+        f"{r['name']} at update {r['update']} ({r['checkpoint']}): {r['goals']} goals,"
+        f" reached within {r['tolerance']:g} {r['distance_units']}",
+        row(
+            "training posterior",
+            r["success_rate_training_posterior"],
+            r["success_stderr_training_posterior"],
+            r["mean_distance_training_posterior"],
+        ),
+        row(
+            "fresh posterior",
+            r["success_rate_fresh_posterior"],
+            r["success_stderr_fresh_posterior"],
+            r["mean_distance_fresh_posterior"],
+        ),
+        row(
+            "random skills",
+            r["random_success_rate"],
+            r["random_success_stderr"],
+            r["random_mean_distance"],
+        ),
+        row(
+            f"oracle ({r['oracle_skills']}x{r['oracle_rollouts']})",
+            r["oracle_success_rate"],
+            r["oracle_success_stderr"],
+            r["oracle_mean_distance"],
+        ),
+    ]
+    if r["training_chooser"]:
+        lines.append(f"  training posterior: {r['training_chooser']}")
+    typer.echo("\n".join(lines))
+
+
 def main(argv: list[str] | None = None) -> None:
     """Console-script entry point: runs `argv` (default: the process's arguments).
 

@@ -18,7 +18,7 @@ import importlib.metadata
 import inspect
 from typing import Any
 
-from secli.envs.base import Body, Env, PlotLayout
+from secli.envs.base import Body, Env, GoalSpace, PlotLayout
 from secli.errors import UserError
 
 # env id -> (module, class name) of the environments secli ships.
@@ -163,6 +163,7 @@ def make(env_id: str, **overrides: Any) -> Env:
 __all__ = [
     "Body",
     "Env",
+    "GoalSpace",
     "PlotLayout",
     "check_env_class",
     "env_class",

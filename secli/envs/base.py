@@ -17,6 +17,10 @@ hold exactly for every `step`.  Candidate skillsets that share a step's key shar
 so image networks compute it once (`secli.core.nets.painted_keypoints`) instead of once per
 candidate.
 
+An environment may declare a goal space (`goal_space`, see `GoalSpace`): what a goal is, how goals
+are drawn, what a state achieves and when a goal counts as reached.  `secli reach` measures
+zero-shot goal reaching over any environment that declares one.
+
 Parameters are a `typing.NamedTuple` whose fields are Python scalars (or tuples of scalars) with
 defaults: the pipeline's `env:` section overrides them by name, so the field names, types and
 defaults of `Params` are the schema the config validator checks.  Every domain has a `horizon`
@@ -25,7 +29,7 @@ field: the default number of primitive steps n of one skill.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from typing import Any, ClassVar, NamedTuple
 
 import jax
@@ -75,6 +79,54 @@ class PlotLayout(NamedTuple):
     grid: int = 0
     flip_y: bool = False
     equal_aspect: bool = False
+
+
+class GoalSpace(NamedTuple):
+    """The goals of a domain, declared once by its environment (`Env.goal_space`).
+
+    - `size`: g, the goal's length.
+    - `sample_goal(key, params) -> goal float32 [g]`: a goal reachable by one skill of n steps
+      from the start state.
+    - `goal_of(underlying [..., underlying_size], params) -> [..., g]`: the goal a state achieves.
+    - `distance(goal [..., g], achieved [..., g], params) -> [...]`: in the goal's `units`; the
+      goal is reached when it is at most `tolerance`.
+    - `observations(key, goal [g], params) -> [K, observation_size]`: K equally likely
+      observations of an end state that achieves the goal (the rooms, backgrounds or other
+      parts of the observation the goal leaves to chance): a posterior q(z | s_n) reads them.
+    """
+
+    size: int
+    sample_goal: Callable[[jax.Array, Any], jax.Array]
+    goal_of: Callable[[jax.Array, Any], jax.Array]
+    distance: Callable[[jax.Array, jax.Array, Any], jax.Array]
+    tolerance: float
+    units: str
+    observations: Callable[[jax.Array, jax.Array, Any], jax.Array]
+
+    def success(self, goal: jax.Array, achieved: jax.Array, params: Any) -> jax.Array:
+        """Whether `achieved` [..., g] reaches `goal` [..., g]: bool [...]."""
+        return self.distance(goal, achieved, params) <= self.tolerance
+
+
+def euclidean(goal: jax.Array, achieved: jax.Array, params: Any = None) -> jax.Array:
+    """|goal - achieved| over the last axis: a `GoalSpace.distance`."""
+    return jnp.sqrt(jnp.sum((goal - achieved) ** 2, axis=-1))
+
+
+def random_end_state(
+    env: Env, key: jax.Array, params: Any, sample_action: Callable[[jax.Array], jax.Array]
+) -> Any:
+    """The state after `params.horizon` steps from the start with actions `sample_action(key)`
+    (the environment's own noise included): a reachable end state of one skill's length."""
+    k_reset, k_steps = jax.random.split(key)
+    _, state = env.reset(k_reset, params)
+
+    def body(state, k):
+        k_a, k_env = jax.random.split(k)
+        return env.step(k_env, state, sample_action(k_a), params)[1], None
+
+    state, _ = jax.lax.scan(body, state, jax.random.split(k_steps, int(params.horizon)))
+    return state
 
 
 class Env:
@@ -132,6 +184,10 @@ class Env:
         return PlotLayout(
             bodies=(Body("state", dims),), xlabel=names[dims[0]], ylabel=names[dims[1]]
         )
+
+    def goal_space(self) -> GoalSpace | None:
+        """The domain's goals (`GoalSpace`), or None where it declares none (the default)."""
+        return None
 
     def reset(self, key: jax.Array, params: Any = None) -> tuple[jax.Array, Any]:
         raise NotImplementedError

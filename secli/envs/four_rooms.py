@@ -18,6 +18,11 @@ Paper §4.1 and appendix D.1-2.  Choices the paper leaves open (all are `Params`
 
 Observation = underlying state = global positions (room centre + offset): (x, y) for navigation,
 (x_agent, y_agent, x_object, y_object) for pick-and-place.  Reward 0, never done.
+
+Goals (`goal_space`): an in-room offset g ~ U[-room_half, room_half]^2 (each is reachable in n = 5
+steps of step_size 1 from the start offset (0, 0)) of the agent (navigation) or of the object
+(pick-and-place), reached within `OFFSET_TOLERANCE` = 0.5 units (Euclidean), in whichever room the
+last step drew.
 """
 
 from __future__ import annotations
@@ -29,7 +34,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from secli.envs.base import Body, Env, PlotLayout
+from secli.envs.base import Body, Env, GoalSpace, PlotLayout, euclidean
+
+OFFSET_TOLERANCE = 0.5  # units: a goal offset is reached within this Euclidean distance
 
 
 class FourRoomsNavState(NamedTuple):
@@ -63,11 +70,46 @@ def _clip_action(action: jax.Array) -> jax.Array:
     return jnp.clip(jnp.asarray(action, jnp.float32), -1.0, 1.0)
 
 
+def _offset_goal(key: jax.Array, p: Any) -> jax.Array:
+    """A goal in-room offset, uniform on [-room_half, room_half]^2: float32 [2]."""
+    return jax.random.uniform(key, (2,), jnp.float32, -p.room_half, p.room_half)
+
+
+def _offset(position: jax.Array, p: Any) -> jax.Array:
+    """The in-room offset [..., 2] of global positions [..., 2] (a room's sign is its centre's:
+    every in-room position lies at least room_centre - room_half > 0 from the axes)."""
+    return position - jnp.where(position >= 0, 1.0, -1.0) * p.room_centre
+
+
+def _centres(p: Any) -> jax.Array:
+    """The four room centres [4, 2], in room index order."""
+    return jax.vmap(lambda r: _room_centre(r, p.room_centre))(jnp.arange(4))
+
+
+def _offset_space(position: slice, observations: Any) -> GoalSpace:
+    """The goal space of an in-room offset of the body at underlying dims `position`."""
+    return GoalSpace(
+        size=2,
+        sample_goal=_offset_goal,
+        goal_of=lambda u, p: _offset(u[..., position], p),
+        distance=euclidean,
+        tolerance=OFFSET_TOLERANCE,
+        units="units (in-room offset, Euclidean)",
+        observations=observations,
+    )
+
+
 def _goal_agent(u: jax.Array, p: Any) -> jax.Array:
     """The agent part of a reachable goal: unit skills u [..., 2] -> a position in the room of
     u's signs (u ≥ 0 -> +), uniform over the room when u is uniform on [-1, 1]²."""
     sign = jnp.where(u >= 0, 1.0, -1.0)
     return sign * (p.room_centre - p.room_half) + 2 * p.room_half * u
+
+
+def _skill_agent(g: jax.Array, p: Any) -> jax.Array:
+    """`_goal_agent`'s inverse: the unit skill u [..., 2] of an agent position g [..., 2]."""
+    sign = jnp.where(g >= 0, 1.0, -1.0)
+    return (g - sign * (p.room_centre - p.room_half)) / (2 * p.room_half)
 
 
 def _rooms_layout(params: Any, bodies: tuple[Body, ...]) -> PlotLayout:
@@ -144,10 +186,19 @@ class FourRoomsNav(Env):
         """The agent in the four rooms."""
         return _rooms_layout(params, (Body("agent", (0, 1)),))
 
+    def goal_space(self) -> GoalSpace:
+        """The agent's in-room offset; its observations: the agent there in each of the 4
+        rooms (the last step's room is uniform over them)."""
+        return _offset_space(slice(0, 2), lambda key, g, p: _centres(p) + g)
+
     def reachable_goal(self, u: jax.Array, params: Params) -> jax.Array:
         """The reachable state g [..., 2] of unit skills u [..., 2] (GCRL's goals, appendix F):
         a one-to-one map onto the union of the rooms, uniform when u is."""
         return _goal_agent(u, params)
+
+    def reachable_skill(self, g: jax.Array, params: Params) -> jax.Array:
+        """The unit skill u [..., 2] of reachable states g [..., 2]: `reachable_goal`'s inverse."""
+        return _skill_agent(g, params)
 
     def log_goal_density(self, params: Params) -> float:
         """log p(g) of the uniform reachable-goal distribution (the map's log-Jacobian
@@ -227,6 +278,17 @@ class FourRoomsPnP(Env):
         """Agent (circles) and object (triangles) in the four rooms."""
         return _rooms_layout(params, (Body("agent", (0, 1)), Body("object", (2, 3), "^")))
 
+    def goal_space(self) -> GoalSpace:
+        """The object's in-room offset; its observations: in each of the 4 rooms, the object
+        there with the agent on it (the goal leaves the agent free; carrying the object there
+        needs the agent within reach of it)."""
+
+        def observations(key: jax.Array, g: jax.Array, p: Any) -> jax.Array:
+            at = _centres(p) + g
+            return jnp.concatenate([at, at], axis=-1)
+
+        return _offset_space(slice(2, 4), observations)
+
     def reachable_goal(self, u: jax.Array, params: Params) -> jax.Array:
         """The reachable state g [..., 4] of unit skills u [..., 4]: the agent as in
         `FourRoomsNav.reachable_goal`, the object at sign·room_centre + room_half·u in the
@@ -234,6 +296,12 @@ class FourRoomsPnP(Env):
         sign = jnp.where(u[..., :2] >= 0, 1.0, -1.0)
         obj = sign * params.room_centre + params.room_half * u[..., 2:]
         return jnp.concatenate([_goal_agent(u[..., :2], params), obj], axis=-1)
+
+    def reachable_skill(self, g: jax.Array, params: Params) -> jax.Array:
+        """The unit skill u [..., 4] of reachable states g [..., 4]: `reachable_goal`'s inverse."""
+        sign = jnp.where(g[..., :2] >= 0, 1.0, -1.0)
+        obj = (g[..., 2:] - sign * params.room_centre) / params.room_half
+        return jnp.concatenate([_skill_agent(g[..., :2], params), obj], axis=-1)
 
     def log_goal_density(self, params: Params) -> float:
         """log p(g) of the uniform reachable-goal distribution."""

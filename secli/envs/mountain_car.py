@@ -20,21 +20,29 @@ Choices the paper leaves open (all are `Params` fields):
   [-0.070, 0.070], the whole state box (6% end at the right bound), while n = 5 (50 physics
   steps) only reaches x in [-1.114, 0.029], v in [-0.049, 0.052], and n * repeat = 200 puts
   ~50% of the skills at the right bound.
+
+Goals (`goal_space`): a (position, velocity) target, drawn as the end state of n primitive steps
+of bang-bang actions (a = ±1, each equally likely, per primitive step) from the start, so every
+goal is reachable by one skill.  Distance: Euclidean in the state box's units, position over its
+range 1.8 and velocity over its range 0.14; a goal is reached within `GOAL_TOLERANCE` = 0.05 (5%
+of the box's side: 0.09 in position, 0.007 in velocity).
 """
 
 from __future__ import annotations
 
-from typing import ClassVar, NamedTuple
+from typing import Any, ClassVar, NamedTuple
 
 import jax
 import jax.numpy as jnp
 
-from secli.envs.base import Body, Env, PlotLayout
+from secli.envs.base import Body, Env, GoalSpace, PlotLayout, random_end_state
 
 MIN_POSITION = -1.2
 MAX_POSITION = 0.6
 MAX_SPEED = 0.07
 POWER = 0.0015
+GOAL_TOLERANCE = 0.05  # box-normalised distance within which a (position, velocity) goal counts
+_BOX = (MAX_POSITION - MIN_POSITION, 2 * MAX_SPEED)  # the state box's sides
 
 
 class MountainCarState(NamedTuple):
@@ -98,6 +106,29 @@ class MountainCar(Env):
         )
         state = MountainCarState(position, velocity)
         return self.underlying(state), state, jnp.float32(0.0), jnp.bool_(False), {}
+
+    def goal_space(self) -> GoalSpace:
+        """A reachable (position, velocity) target, reached within GOAL_TOLERANCE of the box."""
+
+        def sample_goal(key: jax.Array, p: Any) -> jax.Array:
+            def action(k: jax.Array) -> jax.Array:
+                return jnp.where(jax.random.bernoulli(k), 1.0, -1.0)[None]
+
+            return self.underlying(random_end_state(self, key, p, action))
+
+        def distance(goal: jax.Array, achieved: jax.Array, p: Any = None) -> jax.Array:
+            scaled = (goal - achieved) / jnp.asarray(_BOX, jnp.float32)
+            return jnp.sqrt(jnp.sum(scaled**2, axis=-1))
+
+        return GoalSpace(
+            size=2,
+            sample_goal=sample_goal,
+            goal_of=lambda u, p: u,
+            distance=distance,
+            tolerance=GOAL_TOLERANCE,
+            units="state-box sides (position / 1.8, velocity / 0.14; Euclidean)",
+            observations=lambda key, g, p: g[None],
+        )
 
     def underlying(self, state: MountainCarState) -> jax.Array:
         """(position, velocity): float32 [2]."""

@@ -25,6 +25,13 @@ Paper §4.1 and appendix D.3-4.  Choices the paper leaves open (all are `Params`
 - Skill length: `horizon` n = 5 primitive steps (paper).
 
 Reward 0, never done.
+
+Goals (`goal_space`): navigation, the agent's cell, uniform over the grid (from the start cell
+(5, 5) every cell is within n = 5 moves); pick-and-place, the agent's and the object's cells, the
+end state of n steps of uniformly random moves (each action dim uniform on [-1, 1]) from the start,
+so every goal is reachable.  A goal is reached on its exact cells (distance in cells, Euclidean,
+tolerance 0).  Its observations are the goal's bodies painted on `GOAL_BACKGROUNDS` fresh QR
+backgrounds (a skill's last observation has a fresh one).
 """
 
 from __future__ import annotations
@@ -35,11 +42,22 @@ from typing import Any, ClassVar, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from secli.envs.base import Body, Env, PlotLayout, Sprites, paint
+from secli.envs.base import (
+    Body,
+    Env,
+    GoalSpace,
+    PlotLayout,
+    Sprites,
+    euclidean,
+    paint,
+    random_end_state,
+)
 
 _AGENT_RGB = (0.0, 0.0, 0.0)
 _OBJECT_RGB = (1.0, 1.0, 0.0)
 _COLOUR_LOW = 0.7  # QR colour components are uniform in [_COLOUR_LOW, 1] (paper)
+
+GOAL_BACKGROUNDS = 8  # observations of a goal: its cells on this many fresh QR backgrounds
 
 QR_JITTER = (
     0.3  # cells: QR states are integer cells, jittered in figures so that stacked points show
@@ -171,6 +189,33 @@ class QRNav(Env):
         cells = jax.random.randint(k_cell, (len(self.State._fields), 2), 0, p.size - 1)
         return self._render(k_render, self.State(*cells), p)
 
+    def goal_space(self) -> GoalSpace:
+        """The agent's cell (row, col), uniform over the grid; reached on that cell."""
+
+        def sample_goal(key: jax.Array, p: Any) -> jax.Array:
+            return jax.random.randint(key, (2,), 0, p.size - 1).astype(jnp.float32)
+
+        return self._cell_space(2, sample_goal)
+
+    def _cell_space(self, size: int, sample_goal: Any) -> GoalSpace:
+        """A goal space whose goal is the whole underlying state (cells, float32 [size])."""
+
+        def observations(key: jax.Array, g: jax.Array, p: Any) -> jax.Array:
+            cells = g.astype(jnp.int32).reshape(-1, 2)
+            state = self.State(*cells)
+            keys = jax.random.split(key, GOAL_BACKGROUNDS)
+            return jax.vmap(lambda k: self._render(k, state, p))(keys)
+
+        return GoalSpace(
+            size=size,
+            sample_goal=sample_goal,
+            goal_of=lambda u, p: u,
+            distance=euclidean,
+            tolerance=0.0,
+            units="cells (Euclidean)",
+            observations=observations,
+        )
+
     def underlying(self, state: QRNavState) -> jax.Array:
         """Agent top-left cell (row, col): float32 [2]."""
         return state.agent.astype(jnp.float32)
@@ -235,6 +280,18 @@ class QRPnP(QRNav):
         """The yellow 2x2 object, then the black 2x2 agent on top."""
         colours = jnp.asarray([_OBJECT_RGB, _AGENT_RGB], jnp.float32)
         return Sprites(jnp.stack([state.obj, state.agent]), colours)
+
+    def goal_space(self) -> GoalSpace:
+        """Agent and object cells (agent_row, agent_col, obj_row, obj_col) where n uniformly
+        random moves from the start leave them; reached on those cells."""
+
+        def sample_goal(key: jax.Array, p: Any) -> jax.Array:
+            def action(k: jax.Array) -> jax.Array:
+                return jax.random.uniform(k, (self.action_size,), jnp.float32, -1.0, 1.0)
+
+            return self.underlying(random_end_state(self, key, p, action))
+
+        return self._cell_space(4, sample_goal)
 
     def underlying(self, state: QRPnPState) -> jax.Array:
         """Agent and object top-left cells (agent_row, agent_col, obj_row, obj_col): f32 [4]."""
