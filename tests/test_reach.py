@@ -202,11 +202,14 @@ def test_a_fresh_goal_posterior_recovers_the_known_answer() -> None:
     k_s, k_f, k_g, k_e = jax.random.split(KEY, 4)
     settings = EvalSettings(samples=4096, max_steps=6000)
     smp = sample_skillset(k_s, ENV, P, _identity_policy, PHI, 4096, SIGMA0, 2)
-    fresh = jax.jit(lambda k, s: rc.fit_goal_posterior(k, SPACE, P, s, settings))(k_f, smp)
     goals = rc.sample_goals(k_g, SPACE, P, 400)
-    out = rc.score(
-        SPACE, P, goals, rc.execute(k_e, ENV, P, _identity_policy, PHI, SIGMA0, fresh.skills(goals))
-    )
+
+    @jax.jit
+    def skills(k, smp, goals):
+        return rc.fit_goal_posterior(k, SPACE, P, smp, settings).skills(goals)
+
+    u = skills(k_f, smp, goals)
+    out = rc.score(SPACE, P, goals, rc.execute(k_e, ENV, P, _identity_policy, PHI, SIGMA0, u))
     assert float(out.success.mean()) >= 0.9
 
 
