@@ -172,7 +172,7 @@ def test_a_perfect_posterior_reaches_every_goal_and_random_skills_do_not() -> No
 
 
 def test_the_mixture_mean_averages_the_rooms_and_stays_in_the_cube() -> None:
-    means = jnp.asarray([[[0.2, -0.4], [0.4, -0.4], [0.0, 2.0], [0.2, 2.8]]])
+    means = jnp.asarray([[[0.2, -0.4], [0.4, -0.4], [0.0, 2.0], [0.2, 3.6]]])
     np.testing.assert_allclose(rc.mixture_mean(means), [[0.2, 1.0]], atol=1e-6)
 
 
