@@ -244,3 +244,8 @@ def test_reach_refuses_an_env_without_a_goal_space(
     assert result.exit_code == 2 and "Traceback" not in result.output
     assert result.stderr.startswith("secli: error: four_rooms_nav declares no goal space")
     assert len(result.stderr.splitlines()) == 1
+
+
+def test_reach_help_has_an_example(runner: CliRunner) -> None:
+    result = runner.invoke(app, ["reach", "--help"])
+    assert result.exit_code == 0 and "Example: secli reach" in result.stdout
