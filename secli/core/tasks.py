@@ -16,6 +16,9 @@ Tasks (ENV:TASK):
 - mountain_car:reach_flag -- Gymnasium MountainCarContinuous's reward: -0.1·a² of the action a as
   given (unclipped, as Gymnasium) per physics step and +100 on reaching the flag (x >= 0.45 with
   v >= 0, checked after each primitive step of `action_repeat` physics steps); success there.
+
+The four-rooms and qr_nav tasks draw the goals of their domain's goal space (`Env.goal_space`,
+which `secli reach` uses) and succeed on its test; tests/test_reach.py checks that they agree.
 """
 
 from __future__ import annotations

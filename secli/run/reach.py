@@ -29,13 +29,13 @@ from secli.core import posterior as post
 from secli.core import reach as rc
 from secli.core.evaluate import EvalSettings, sample_skillset
 from secli.errors import UserError
-from secli.run.run_dir import Skillset, load_skillset
+from secli.run.run_dir import CHECKPOINTS, Skillset, load_skillset
 
 TRAINING_CHOOSER = {
     "skillset_empowerment": "its base posterior psi on the goal's end observations",
     "vic": "its posterior on the goal's end observations",
     "rig": "its VAE encoder's latent goal of the goal's end observations",
-    "gcrl": "its goal-conditioned policy, the goal's end state as its goal",
+    "gcrl": "its goal-conditioned policy, the goal's first end observation as its goal",
 }
 """method id -> what the `training` chooser of its runs is."""
 
@@ -109,7 +109,7 @@ def reach_run(
         "env": sk.cfg.env.id,
         "method": hp.id,
         "update": sk.update,
-        "checkpoint": str(sk.run_dir / "checkpoints" / str(sk.update)),
+        "checkpoint": str(sk.run_dir / CHECKPOINTS / str(sk.update)),
         "goals": goals,
         "seed": seed,
         "tolerance": goal_space.tolerance,
@@ -123,8 +123,7 @@ def reach_run(
     }
     record.update(_rates("", outcomes[default]))
     for name, prefix in (("training", "_training_posterior"), ("fresh", "_fresh_posterior")):
-        got = outcomes.get(name)
-        record.update(_rates(prefix, got) if got is not None else _rates(prefix, None))
+        record.update(_rates(prefix, outcomes.get(name)))
     record.update(_rates("random_", outcomes["random"], before=True))
     record.update(_rates("oracle_", outcomes["oracle"], before=True))
     return record
@@ -170,7 +169,7 @@ def _training_chooser(sk: Skillset) -> Callable[[jax.Array], jax.Array] | None:
     if method == "rig":
         vae_params = state.extra[0]
         return flat(lambda o: 2.0 * jax.scipy.special.ndtr(algo.vae.encode(vae_params, o)[0]) - 1)
-    if method == "gcrl":  # its goal g = reachable_goal(u): the goal state's own unit skill
+    if method == "gcrl":  # its goal is reachable_goal(u): the goal state's own unit skill
         params = sk.compiled.env_params
         return lambda obs: jnp.clip(sk.compiled.env.reachable_skill(obs[:, 0], params), -1, 1)
     return None
