@@ -26,15 +26,18 @@ KEY = jax.random.PRNGKey(0)
 def _goals(env_id: str, num: int = 64):
     env = make(env_id)
     space = env.goal_space()
-    return env, space, rc.sample_goals(KEY, space, env.default_params, num)
+    goals = jax.jit(lambda k: rc.sample_goals(k, space, env.default_params, num))(KEY)
+    return env, space, goals
 
 
-@pytest.mark.parametrize("env_id", DOMAINS)
+@pytest.mark.parametrize(
+    "env_id", [pytest.param(e, marks=pytest.mark.slow) if e == "qr_pnp" else e for e in DOMAINS]
+)
 def test_a_goal_observation_achieves_its_goal(env_id: str) -> None:
     """Every observation a goal denotes is an end state that achieves exactly that goal."""
     env, space, goals = _goals(env_id)
     p = env.default_params
-    obs = rc.goal_observations(KEY, space, p, goals)
+    obs = jax.jit(lambda k, g: rc.goal_observations(k, space, p, g))(KEY, goals)
     assert goals.shape == (64, space.size) and obs.shape[::2] == (64, env.observation_size)
     if env.image_shape is None:  # the observation is the underlying state
         achieved = space.goal_of(obs, p)
