@@ -10,18 +10,21 @@ read-only disk): work finished before it (checkpoints, printed results) is kept.
 from __future__ import annotations
 
 import contextlib
+import errno
 import functools
 import importlib.util
 import logging
 import math
+import os
 import shlex
+import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 
-from secli.errors import UserError
+from secli.errors import ExitCode, UserError, signal_exit_code
 
 app = typer.Typer(
     name="secli",
@@ -66,7 +69,8 @@ ForceOpt = Annotated[
 
 def command(fn: Callable[..., Any] | None = None, *, name: str | None = None) -> Any:
     """Register `fn` as a command (named `name`, default the function's name); a `UserError` from
-    it becomes one line on stderr, exit 2.  Use as `@command` or `@command(name="eval")`."""
+    it becomes one line on stderr and its exit code (`secli.errors.ExitCode`), and so do an
+    `OSError` and a JAX backend that cannot start.  Use as `@command` or `@command(name="eval")`."""
     if fn is None:
         return functools.partial(command, name=name)
 
@@ -75,16 +79,80 @@ def command(fn: Callable[..., Any] | None = None, *, name: str | None = None) ->
         # Library log lines (orbax's, via absl) would precede secli's own one-line messages.
         logging.getLogger("absl").setLevel(logging.CRITICAL)
         try:
+            _check_jax_environment()
             return fn(*args, **kwargs)
         except UserError as e:
             typer.echo(f"secli: error: {e}", err=True)
-            raise typer.Exit(2) from None
+            raise typer.Exit(e.code) from None
         except OSError as e:  # a full or read-only disk, a file where a folder should be
             where = f"{e.filename}: " if e.filename else ""
             typer.echo(f"secli: error: {where}{e.strerror or e}", err=True)
-            raise typer.Exit(2) from None
+            raise typer.Exit(_os_error_code(e)) from None
+        except Exception as e:
+            if not _from_jax_backend_start(e):
+                raise
+            problem = (str(e).strip().splitlines() or [type(e).__name__])[0][:200]
+            message = f"JAX cannot start a backend ({problem}); {_jax_env()}"
+            typer.echo(f"secli: error: {message}", err=True)
+            raise typer.Exit(ExitCode.USAGE) from None
 
     return app.command(name=name)(run)
+
+
+_JAX_PLATFORMS = {"cpu", "cuda", "gpu", "rocm", "tpu", "metal", "METAL"}
+
+
+def _check_jax_environment() -> None:
+    """`UserError` naming the variable if JAX_PLATFORMS or XLA_FLAGS cannot work; checked before
+    JAX is imported, since XLA aborts the process on a malformed XLA_FLAGS."""
+    platforms = os.environ.get("JAX_PLATFORMS", "")
+    unknown = [p for p in platforms.split(",") if p.strip() and p.strip() not in _JAX_PLATFORMS]
+    if unknown:
+        raise UserError(
+            f"JAX_PLATFORMS={platforms!r}: unknown platform {unknown[0]!r}; use one or more of"
+            f" {', '.join(sorted(_JAX_PLATFORMS - {'METAL'}))}, comma-separated, or unset it"
+        )
+    flags = os.environ.get("XLA_FLAGS", "")
+    for token in flags.split():
+        if not token.startswith("--") and not Path(token).is_file():
+            raise UserError(
+                f"XLA_FLAGS={flags!r}: {token!r} is neither a flag (--xla_...=VALUE) nor a flag"
+                " file; fix or unset XLA_FLAGS"
+            )
+        flag, _, value = token.partition("=")
+        if flag == "--xla_force_host_platform_device_count" and not (
+            value.isdigit() and int(value) >= 1
+        ):
+            raise UserError(
+                f"XLA_FLAGS={flags!r}: --xla_force_host_platform_device_count needs a whole number"
+                f" of devices >= 1, not {value!r}"
+            )
+
+
+def _from_jax_backend_start(error: BaseException) -> bool:
+    """Whether `error` came from JAX starting its backends (e.g. JAX_PLATFORMS=cuda without a
+    GPU): a frame of jax's xla_bridge in its traceback."""
+    tb = error.__traceback__
+    while tb is not None:
+        if tb.tb_frame.f_code.co_filename.endswith(os.path.join("jax", "_src", "xla_bridge.py")):
+            return True
+        tb = tb.tb_next
+    return False
+
+
+def _jax_env() -> str:
+    """Advice on the variables that choose JAX's backend, with their values."""
+    set_ = [f"{k}={os.environ[k]!r}" for k in ("JAX_PLATFORMS", "XLA_FLAGS") if k in os.environ]
+    if not set_:
+        return "check the JAX installation (docs: installing JAX for your accelerator)"
+    return f"check {' and '.join(set_)} (unset to use the CPU)"
+
+
+def _os_error_code(error: OSError) -> ExitCode:
+    """A write the disk refused (full, read-only, no permission, I/O error): `ExitCode.DISK`;
+    any other file-system error is a bad path: `ExitCode.USAGE`."""
+    cannot_write = (errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM, errno.EIO)
+    return ExitCode.DISK if error.errno in cannot_write else ExitCode.USAGE
 
 
 @command
@@ -182,19 +250,25 @@ def train(
 
     Example: secli train pipelines/four_rooms_nav.yaml --set train.updates=100
     """
-    if coordinator is not None:
-        from secli.run import distributed
+    from secli.run.failures import stop_on_signal
 
-        distributed.initialize(coordinator, num_processes, process_id)
-    elif num_processes != 1 or process_id != 0:
-        raise UserError("--num-processes and --process-id need --coordinator HOST:PORT")
-    from secli.config import load_pipeline
-    from secli.run.run_dir import default_run_dir
-    from secli.run.train import train
+    where: dict[str, Any] = {"run_dir": run_dir, "resume": resume}
+    # From the start a signal only requests a stop (honoured after the imports, the compilation,
+    # between updates): one raised inside JAX's import or XLA's compilation can crash the process.
+    with _on_interrupt("train", pipeline, overrides, where), stop_on_signal() as stop:
+        if coordinator is not None:
+            from secli.run import distributed
 
-    cfg = load_pipeline(pipeline, overrides or [])
-    run_dir = run_dir or default_run_dir(cfg)
-    with _on_interrupt("train", pipeline, overrides, run_dir):
+            distributed.initialize(coordinator, num_processes, process_id)
+        elif num_processes != 1 or process_id != 0:
+            raise UserError("--num-processes and --process-id need --coordinator HOST:PORT")
+        from secli.config import load_pipeline
+        from secli.run.run_dir import default_run_dir
+        from secli.run.train import train
+
+        cfg = load_pipeline(pipeline, overrides or [])
+        where["run_dir"] = run_dir = run_dir or default_run_dir(cfg)
+        stop.check()
         result = train(cfg, run_dir, resume=resume, force=force)
     if process_id == 0:
         _print_train(result)
@@ -375,18 +449,24 @@ def run(
 
     Example: secli run pipelines/four_rooms_nav_smoke.yaml --force
     """
-    from secli.config import load_pipeline
-    from secli.run.pipeline import run_pipeline
-    from secli.run.run_dir import default_run_dir
+    from secli.run.failures import stop_on_signal
 
-    cfg = load_pipeline(pipeline, overrides or [])
-    run_dir = run_dir or default_run_dir(cfg)
+    where: dict[str, Any] = {"run_dir": run_dir, "resume": resume}
 
     def report(stage: str, result: Any) -> None:
+        where[stage] = result
         printers = {"train": _print_train, "eval": _print_eval, "visualize": _print_figures}
         printers.get(stage, _print_hier)(result)
 
-    with _on_interrupt("run", pipeline, overrides, run_dir):
+    with _on_interrupt("run", pipeline, overrides, where):
+        with stop_on_signal() as stop:  # a signal while JAX imports stops after it, cleanly
+            from secli.config import load_pipeline
+            from secli.run.pipeline import run_pipeline
+            from secli.run.run_dir import default_run_dir
+
+            cfg = load_pipeline(pipeline, overrides or [])
+            where["run_dir"] = run_dir = run_dir or default_run_dir(cfg)
+            stop.check()
         run_pipeline(cfg, run_dir, resume=resume, force=force, report=report)
 
 
@@ -440,22 +520,41 @@ def report(
 
 @contextlib.contextmanager
 def _on_interrupt(
-    name: str, pipeline: Path, overrides: list[str] | None, run_dir: Path
+    name: str, pipeline: Path, overrides: list[str] | None, where: dict[str, Any]
 ) -> Iterator[None]:
-    """Turn Ctrl-C into one line on stderr (with the command that resumes) and exit code 130."""
-    from secli.run.train import Interrupted
+    """Turn Ctrl-C or SIGTERM into one line on stderr (with the command that continues) and exit
+    code 130 or 143.  `where`: the run directory ("run_dir", once known) and the results of the
+    stages that finished, by name (`secli run`)."""
 
-    again = ["secli", name, str(pipeline), *(f"--set={o}" for o in overrides or [])]
-    again = shlex.join([*again, "--run-dir", str(run_dir), "--resume"])
+    def again() -> str:
+        words = ["secli", name, str(pipeline), *(f"--set={o}" for o in overrides or [])]
+        if where.get("run_dir") is not None:
+            words += ["--run-dir", str(where["run_dir"])]
+        return shlex.join([*words, "--resume"])
+
     try:
         yield
-    except Interrupted as e:
+    except KeyboardInterrupt as e:
+        signal_name = e.args[0] if e.args and isinstance(e.args[0], str) else None
+        if "train" in where:
+            typer.echo(
+                f"interrupted after training to update {where['train'].update} (saved), before"
+                f" the remaining stages finished; continue with: {again()}",
+                err=True,
+            )
+        elif where.get("resume"):
+            typer.echo("interrupted before training resumed; the run is as it was", err=True)
+        else:
+            typer.echo("interrupted before training started; nothing saved", err=True)
+        raise typer.Exit(signal_exit_code(signal_name)) from None
+    except Exception as e:
+        from secli.run.train import Interrupted
+
+        if not isinstance(e, Interrupted):
+            raise
         saved = "checkpoint saved" if e.saved else e.why_not
-        typer.echo(f"interrupted at update {e.update}; {saved}; resume with: {again}", err=True)
-        raise typer.Exit(130) from None
-    except KeyboardInterrupt:
-        typer.echo("interrupted before training started; nothing saved", err=True)
-        raise typer.Exit(130) from None
+        typer.echo(f"interrupted at update {e.update}; {saved}; resume with: {again()}", err=True)
+        raise typer.Exit(signal_exit_code(e.signal)) from None
 
 
 def _print_train(result: Any) -> None:
@@ -571,16 +670,52 @@ def main(argv: list[str] | None = None) -> None:
     """Console-script entry point: runs `argv` (default: the process's arguments).
 
     A command-line error (an unknown command or option, a value out of range, a missing
-    argument) is one `secli: error: ...` line on stderr with exit code 2, like a `UserError`.
+    argument, an empty path) is one `secli: error: ...` line on stderr with exit code 2, like a
+    `UserError`.  SIGTERM stops a command as Ctrl-C does (exit 143 instead of 130); after either,
+    the process exits at once, without the interpreter's teardown, which can crash while XLA's
+    threads still run (everything secli writes is closed by then).
     """
+    from secli.run.failures import terminate_as_interrupt
+
+    with terminate_as_interrupt():
+        code = _run_app(argv)
+    if code in (ExitCode.SIGINT, ExitCode.SIGTERM):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    raise SystemExit(code)
+
+
+def _run_app(argv: list[str] | None) -> int:
+    """Run the Typer app on `argv`; its exit code."""
+    args = sys.argv[1:] if argv is None else argv
     try:
-        code = app(args=argv, prog_name="secli", standalone_mode=False)
+        empty = _empty_argument(args)
+        if empty is not None:
+            typer.echo(f"secli: error: {empty}: empty value; give a path or value", err=True)
+            return ExitCode.USAGE
+        code = app(args=args, prog_name="secli", standalone_mode=False)
     except typer.TyperException as e:  # the usage errors of Typer's parser
         if type(e).__name__ != "NoArgsIsHelpError":  # bare `secli` has printed the help
             message = " ".join(e.format_message().split())
             where = getattr(getattr(e, "ctx", None), "command_path", "secli")
             typer.echo(f"secli: error: {message} (see: {where} --help)", err=True)
-        code = 2
-    except typer.Abort:
-        code = 130
-    raise SystemExit(code or 0)
+        code = ExitCode.USAGE
+    except typer.Abort as e:  # Ctrl-C (or SIGTERM) outside a training: click said nothing
+        cause = e.__cause__
+        name = cause.args[0] if isinstance(cause, KeyboardInterrupt) and cause.args else None
+        typer.echo("interrupted", err=True)
+        code = signal_exit_code(name if isinstance(name, str) else None)
+    return int(code or 0)
+
+
+def _empty_argument(args: list[str]) -> str | None:
+    """The option (or "argument") given an empty value, e.g. `--run-dir ""`, which would mean
+    the working directory; None if there is none."""
+    for i, arg in enumerate(args):
+        if arg == "":
+            before = args[i - 1] if i and args[i - 1].startswith("--") else "an argument"
+            return before
+        if arg.startswith("--") and arg.endswith("=") and "=" not in arg[:-1]:
+            return arg[:-1]
+    return None

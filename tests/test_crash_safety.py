@@ -71,15 +71,34 @@ def test_a_live_run_directory_is_refused_and_left_alone(
 ) -> None:
     run_dir = tmp_path / "run"
     shutil.copytree(reference, run_dir)
-    (run_dir / ".secli.lock").write_text(f"{socket.gethostname()} {os.getpid()}\n")  # alive
-    before = sorted(p.name for p in (run_dir / "checkpoints").iterdir())
-    for args in ([], ["--force"], ["--resume"]):
-        result = smoke_cli(run_dir, *args)
-        assert result.exit_code == 2, args
-        [line] = result.stderr.splitlines()
-        assert f"another secli process (PID {os.getpid()})" in line and "SIGTERM" in line
+    live = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(120)", "secli"])
+    try:
+        (run_dir / ".secli.lock").write_text(f"{socket.gethostname()} {live.pid}\n")
+        before = sorted(p.name for p in (run_dir / "checkpoints").iterdir())
+        for args in ([], ["--force"], ["--resume"]):
+            result = smoke_cli(run_dir, *args)
+            assert result.exit_code == 2, args
+            [line] = result.stderr.splitlines()
+            assert f"another secli process (PID {live.pid})" in line and "SIGTERM" in line
+    finally:
+        live.kill()
+        live.wait()
     assert sorted(p.name for p in (run_dir / "checkpoints").iterdir()) == before
     assert (run_dir / "config.yaml").exists()
+
+
+def test_a_lock_whose_pid_is_not_secli_is_called_so(smoke_cli, tmp_path: Path) -> None:
+    """PID 1 (init, or whatever reused the PID of a killed run) is no "other secli process"."""
+    if "secli" in Path("/proc/1/cmdline").read_bytes().decode(errors="replace"):
+        pytest.skip("PID 1 is a secli process here")
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    (run_dir / ".secli.lock").write_text(f"{socket.gethostname()} 1\n")
+    result = smoke_cli(run_dir)
+    assert result.exit_code == 2
+    [line] = result.stderr.splitlines()
+    assert "(PID 1) is alive but is not secli" in line and "another secli process" not in line
+    assert ".secli.lock" in line and (run_dir / ".secli.lock").exists()
 
 
 def test_a_stale_lock_is_taken_over_and_released(smoke_cli, tmp_path: Path) -> None:
@@ -105,7 +124,8 @@ def test_a_refused_start_leaves_no_folder(smoke_cli, tmp_path: Path) -> None:
 def test_a_signal_saves_a_checkpoint_and_prints_the_resume_command(
     smoke_pipeline, tmp_path: Path, sig: signal.Signals
 ) -> None:
-    """SIGTERM (schedulers, `kill`) behaves like Ctrl-C: a checkpoint, one line, exit 130."""
+    """SIGTERM (schedulers, `kill`) behaves like Ctrl-C: a checkpoint, one line; exit 143 (130
+    for Ctrl-C)."""
     run_dir = tmp_path / "run"
     proc = _start(
         smoke_pipeline,
@@ -118,7 +138,7 @@ def test_a_signal_saves_a_checkpoint_and_prints_the_resume_command(
     _wait_for(lambda: _logged(run_dir))
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130, err
+    assert proc.returncode == (143 if sig == signal.SIGTERM else 130), err
     [line] = err.splitlines()  # no traceback, no library log lines
     assert line.startswith("interrupted at update ") and "; checkpoint saved; resume with: " in line
     update = int(line.split()[3].rstrip(";"))
@@ -210,18 +230,24 @@ def test_sigkill_while_a_checkpoint_is_written_then_resume(
     whole = tmp_path / "whole"
     assert smoke_cli(whole, *updates).exit_code == 0
 
-    run_dir = tmp_path / "run"
-    proc = _start(smoke_pipeline, run_dir, *updates, "--set", "train.checkpoint_every=1")
-    ckpts = run_dir / "checkpoints"
+    ckpts = tmp_path / "run" / "checkpoints"
 
     def writing() -> bool:  # a step folder that orbax has not finalised yet, past update 2
         names = os.listdir(ckpts) if ckpts.is_dir() else []
         return any("tmp" in n and int(n.split(".")[0]) > 2 for n in names)
 
-    _wait_for(writing, poll_s=0.001)
-    proc.kill()
-    proc.communicate(timeout=60)
-    assert proc.returncode == -signal.SIGKILL
+    for _ in range(5):  # until the kill lands while a checkpoint is half-written
+        run_dir = ckpts.parent
+        shutil.rmtree(run_dir, ignore_errors=True)
+        proc = _start(smoke_pipeline, run_dir, *updates, "--set", "train.checkpoint_every=1")
+        _wait_for(writing, poll_s=0.001)
+        proc.kill()
+        proc.communicate(timeout=60)
+        assert proc.returncode == -signal.SIGKILL
+        if writing():  # still there after the kill: it cut a write off
+            break
+    else:
+        pytest.fail("five SIGKILLs missed every checkpoint write")
     assert Checkpoints(ckpts).latest() < 120
     resumed = subprocess.run(
         _secli("train", str(smoke_pipeline), "--run-dir", str(run_dir), "--resume", *updates),
@@ -272,10 +298,20 @@ def test_no_checkpoint_restores(smoke_cli, tmp_path: Path, reference: Path) -> N
     shutil.copytree(reference, run_dir)
     for step_dir in (run_dir / "checkpoints").iterdir():
         _no_metadata(step_dir)
-    result = smoke_cli(run_dir, "--resume")
-    assert result.exit_code == 2
-    [line] = result.stderr.splitlines()
-    assert "no checkpoint can be restored" in line and "--force" in line
+    before = (run_dir / "metrics.jsonl").read_text()
+    for _ in range(2):  # and again: a second --resume does not silently start over
+        result = smoke_cli(run_dir, "--resume")
+        assert result.exit_code == 2
+        [line] = result.stderr.splitlines()
+        assert "no checkpoint can be restored" in line and "--force" in line
+        assert sorted(p.name for p in (run_dir / "checkpoints").iterdir()) == [
+            "0",
+            "10",
+            "15",
+            "20",
+        ]
+        assert not (run_dir / "damaged-checkpoints").exists()
+        assert (run_dir / "metrics.jsonl").read_text() == before
 
 
 # ----------------------------------------------------------------------- file-system errors
@@ -313,7 +349,7 @@ def test_a_full_disk_is_one_line(runner, tmp_path: Path, reference: Path) -> Non
         == 0
     )
     result = runner.invoke(app, ["report", str(run_dir), "--markdown", "/dev/full"])
-    assert result.exit_code == 2, result.output
+    assert result.exit_code == 5, result.output  # ExitCode.DISK
     [line] = result.stderr.splitlines()
     assert line.startswith("secli: error: ") and "No space left on device" in line
 
@@ -329,7 +365,7 @@ def test_out_of_memory_names_the_sizes(
 
     monkeypatch.setattr(stages, "compile_method", exhausted)
     result = smoke_cli(tmp_path / "run", "--set", "method.policy_hidden=[3000000]")
-    assert result.exit_code == 2
+    assert result.exit_code == 4  # ExitCode.OUT_OF_MEMORY
     [line] = result.stderr.splitlines()
     assert "out of memory (RESOURCE_EXHAUSTED" in line
     assert "method.policy_hidden=[3000000]" in line and "method.batch=16" in line

@@ -93,13 +93,25 @@ def test_checkpoint_round_trip(smoke_pipeline, tmp_path: Path) -> None:
 PINNED = ("--set", "method.actor_lr_decay=20")  # the reference's own length
 
 
+def _final_state(run_dir: Path):
+    cfg = load_pipeline(run_dir / "config.yaml")
+    abstract = jax.eval_shape(stages.compile_method(cfg).init, jax.random.PRNGKey(cfg.seed))
+    return Checkpoints(run_dir / "checkpoints").restore(abstract)
+
+
 def test_resume_equals_uninterrupted(smoke_cli, tmp_path: Path, reference: Path) -> None:
+    """Bit for bit: the whole state a resumed run ends with is the uninterrupted run's."""
     run_dir = tmp_path / "run"
     assert smoke_cli(run_dir, "--set", "train.updates=10", *PINNED).exit_code == 0
     result = smoke_cli(run_dir, "--resume", *PINNED)
     assert result.exit_code == 0, result.output
     _assert_same_metrics(_metrics(run_dir), _metrics(reference))
     assert load_pipeline(run_dir / "config.yaml").train.updates == 20
+    (got, got_meta), (want, want_meta) = _final_state(run_dir), _final_state(reference)
+    assert got_meta["update"] == want_meta["update"] == 20 and got_meta["key"] == want_meta["key"]
+    assert jax.tree.structure(got) == jax.tree.structure(want)
+    for a, b in zip(jax.tree.leaves(got), jax.tree.leaves(want), strict=True):
+        assert np.array_equal(np.asarray(a), np.asarray(b)), "resume is not bit-for-bit"
 
 
 def test_resume_after_a_hard_kill_between_checkpoints(
@@ -147,18 +159,23 @@ def test_force_refuses_a_directory_secli_did_not_write(smoke_cli, tmp_path: Path
     result = smoke_cli(tmp_path, "--force")
     assert result.exit_code == 2
     [line] = result.stderr.splitlines()
-    assert "--force deletes only a secli run's files" in line and "checkpoints" in line
+    assert "--force deletes only" in line and "precious_run" in line
     assert precious.read_bytes() == b"weights"
 
 
-def test_resume_of_a_finished_run_says_so(smoke_cli, tmp_path: Path, reference: Path) -> None:
+@pytest.mark.parametrize("args", [[], ["--set", "train.updates=15"]])
+def test_resume_of_a_finished_run_says_so_and_changes_nothing(
+    smoke_cli, tmp_path: Path, reference: Path, args: list[str]
+) -> None:
+    """A no-op resume (even with a smaller train.updates) leaves config.yaml as the run was
+    trained: its record must not say updates: 15 of a run trained to 20."""
     run_dir = tmp_path / "run"
     shutil.copytree(reference, run_dir)
-    before = (run_dir / "metrics.jsonl").read_text()
-    result = smoke_cli(run_dir, "--resume")
+    before = {name: (run_dir / name).read_text() for name in ("metrics.jsonl", "config.yaml")}
+    result = smoke_cli(run_dir, "--resume", *args)
     assert result.exit_code == 0, result.output
     assert "already trained to update 20" in result.stdout
-    assert (run_dir / "metrics.jsonl").read_text() == before
+    assert {name: (run_dir / name).read_text() for name in before} == before
 
 
 @pytest.mark.parametrize(
@@ -194,7 +211,7 @@ def test_nan_metric_stops_training_and_keeps_the_last_checkpoint(
     _patch_step(monkeypatch, poisoned)
     run_dir = tmp_path / "run"
     result = smoke_cli(run_dir)
-    assert result.exit_code == 2
+    assert result.exit_code == 3  # ExitCode.DIVERGED
     [line] = result.stderr.splitlines()
     assert "diverged at update 8" in line and "mi_train=nan" in line
     assert "last good checkpoint: update 5" in line
@@ -214,7 +231,7 @@ def test_non_finite_state_is_never_saved(
     _patch_step(monkeypatch, poisoned)
     run_dir = tmp_path / "run"
     result = smoke_cli(run_dir, "--set", "train.log_every=100")
-    assert result.exit_code == 2
+    assert result.exit_code == 3
     assert "diverged at update 5: non-finite state" in result.stderr
     assert _steps(run_dir) == [0]
 

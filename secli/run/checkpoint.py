@@ -15,7 +15,11 @@ or the last checkpoint may be lost.  Reading never writes into the directory.
 
 from __future__ import annotations
 
+import inspect
+import re
 import shutil
+import sys
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +28,17 @@ import orbax.checkpoint as ocp
 from secli.errors import UserError
 
 _ITEMS = ("state", "meta")
+_STEP = re.compile(r"\d+(\.orbax-checkpoint-tmp(-\d+)?)?")  # a step folder, finished or not
+
+
+def is_step_folder(name: str) -> bool:
+    """Whether `name` (an entry of a checkpoints folder) is a step folder orbax writes: `<update>`
+    or, while it is written (or after a kill), `<update>.orbax-checkpoint-tmp-<n>`."""
+    return _STEP.fullmatch(name) is not None
+
+
+class CheckpointGone(UserError):
+    """The checkpoint disappeared while it was read: a live run's retention (`train.keep`)."""
 
 
 class Checkpoints:
@@ -81,6 +96,12 @@ class Checkpoints:
         try:
             restored = self._manager.restore(update, args=args)
         except Exception as e:  # orbax/tensorstore raise many types for a damaged checkpoint
+            _quiet_late_asyncio_noise()
+            if not (self.directory / str(update)).exists():
+                raise CheckpointGone(
+                    f"{self.directory / str(update)}: deleted while it was read (a live run keeps"
+                    " only its latest train.keep checkpoints); try again"
+                ) from e
             raise UserError(
                 f"{self.directory / str(update)}: cannot restore checkpoint"
                 f" ({_problem(self.directory / str(update), e)})"
@@ -90,8 +111,14 @@ class Checkpoints:
     def set_aside_damaged(self, abstract_state: Any, set_aside: Path) -> list[str]:
         """Move every checkpoint newer than the newest one that restores into `set_aside`: kept
         for inspection, and out of orbax's way (a later save of its update would be skipped).
-        Returns one line per checkpoint moved; `UserError` if none restores."""
+        Returns one line per checkpoint moved; `UserError` (moving nothing) if none restores."""
         good, failed = self._newest_good(abstract_state)
+        if good is None:  # nothing moved: the run directory stays as it was
+            found = "; ".join(str(e) for _, e in failed) or "none saved"
+            raise UserError(
+                f"{self.directory}: nothing to resume, no checkpoint can be restored ({found});"
+                " start over with --force (deletes this run's files)"
+            )
         notes = []
         for update, error in failed:
             set_aside.mkdir(parents=True, exist_ok=True)
@@ -101,11 +128,6 @@ class Checkpoints:
             shutil.move(self.directory / str(update), target)
             notes.append(f"{error}; moved to {target}")
         self.reload()
-        if good is None:
-            raise UserError(
-                f"{self.directory}: no checkpoint can be restored"
-                f" ({'; '.join(notes) or 'none saved'}); start over with --force"
-            )
         return notes
 
     def reload(self) -> None:
@@ -151,3 +173,38 @@ def _problem(step_dir: Path, error: Exception) -> str:
     if "structure" in problem:
         problem += " (saved by another version of the algorithm?)"
     return f"{type(error).__name__}: {problem}"
+
+
+class _WithoutForeignThreads:
+    """A stream that drops what threads Python did not start write to it: tensorstore's reads
+    of a checkpoint that failed to restore finish after orbax closed its asyncio event loop, and
+    their callbacks print 'RuntimeError: Event loop is closed' tracebacks from those threads."""
+
+    def __init__(self, stream: Any) -> None:
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        if threading.current_thread().name.startswith("Dummy-"):  # a thread of C++ code
+            return len(text)
+        return self._stream.write(text)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
+
+
+def _quiet_late_asyncio_noise() -> None:
+    """After a failed restore: silence the late callbacks of its reads (see
+    `_WithoutForeignThreads`) and the coroutines it left unawaited."""
+    if not isinstance(sys.stderr, _WithoutForeignThreads):
+        sys.stderr = _WithoutForeignThreads(sys.stderr)
+    previous = sys.unraisablehook
+    if getattr(previous, "secli_quiet", False):
+        return
+
+    def hook(unraisable: Any) -> None:
+        closed = "Event loop is closed" in str(unraisable.exc_value)
+        if not (closed or inspect.iscoroutine(unraisable.object)):
+            previous(unraisable)
+
+    hook.secli_quiet = True  # type: ignore[attr-defined]
+    sys.unraisablehook = hook

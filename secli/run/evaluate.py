@@ -6,6 +6,7 @@ import datetime
 import functools
 import json
 import math
+import os
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -22,7 +23,7 @@ from secli.core.evaluate import (
     posterior_image,
     sample_skillset,
 )
-from secli.errors import UserError
+from secli.errors import DiskError, UserError
 from secli.run.failures import out_of_memory_named
 from secli.run.jsonl import read_records
 from secli.run.run_dir import CHECKPOINTS, EVALS, METRICS, load_skillset
@@ -50,10 +51,13 @@ def evaluate_run(
 
     `target` is a run directory (its latest checkpoint, or `step`) or a checkpoint folder
     `RUN/checkpoints/<update>`.  `samples`/`repeats` default to the run's `eval` section.  The
-    record goes to `show` first, then is appended to `RUN/eval.jsonl` (the only write into the
-    run directory), so a write that fails loses no result; `export` writes an .npz of rollouts
-    (keys: see `secli eval --help`).
+    record goes to `show` first, before any write.  Then `export`'s .npz of rollouts (keys: see
+    `secli eval --help`; `export` is FILE[.npz] or an existing folder, which gets
+    `<name>_update<N>.npz`) is written whole or not at all, and the record is appended to
+    `RUN/eval.jsonl` (the only write into the run directory; `"export": null` if the .npz
+    failed).  The export's destination is checked before the evaluation starts.
     """
+    destination = None if export is None else _export_destination(Path(export))
     sk = load_skillset(target, step)
     cfg, run_dir, step, compiled, hp = sk.cfg, sk.run_dir, sk.update, sk.compiled, sk.cfg.method
     samples = cfg.eval.samples if samples is None else samples
@@ -99,7 +103,14 @@ def evaluate_run(
         "export": None,
         "time": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
     }
-    if export is not None:
+    path = None
+    if destination is not None:
+        named = destination / f"{cfg.name}_update{step}.npz"
+        path = named if destination.is_dir() else destination
+        record["export"] = str(path)
+    show(record)
+    failed = None
+    if path is not None:
         draw = functools.partial(
             sample_skillset,
             env=compiled.env,
@@ -109,13 +120,44 @@ def evaluate_run(
             sigma0=hp.sigma0,
             skill_dim=hp.skill_dim,
         )
-        record["export"] = str(
-            _export(Path(export), draw, k_export, samples, rep_skills, rep_rollouts, record)
+        try:
+            _export(path, draw, k_export, samples, rep_skills, rep_rollouts, record)
+        except OSError as e:
+            record["export"], failed = None, f"{path}: cannot write the samples ({e.strerror or e})"
+    _append(run_dir / EVALS, record)
+    if failed:
+        raise DiskError(
+            f"{failed}; the result above is recorded in {run_dir / EVALS}, without them"
         )
-    show(record)
-    with (run_dir / EVALS).open("a", encoding="utf-8") as out:
-        out.write(json.dumps(record) + "\n")
     return record
+
+
+def _export_destination(export: Path) -> Path:
+    """Where `--export-samples` writes: an existing folder, or FILE.npz in one that exists and
+    is writable (".npz" added if missing); `UserError` before any evaluation otherwise."""
+    if export.is_dir():
+        folder, path = export, export
+    else:
+        path = export if export.suffix == ".npz" else export.with_name(export.name + ".npz")
+        folder = path.parent
+        if not folder.is_dir():
+            raise UserError(f"--export-samples {export}: no such directory {folder}")
+        if path.is_dir():
+            raise UserError(f"--export-samples {export}: {path} is a directory")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise DiskError(f"--export-samples {export}: {folder} is not writable")
+    return path
+
+
+def _append(path: Path, record: dict[str, Any]) -> None:
+    """Append `record` as one JSON line to `path`; a failed write names the file."""
+    with path.open("a", encoding="utf-8") as out:
+        try:
+            out.write(json.dumps(record) + "\n")
+            out.flush()
+        except OSError as e:
+            why = e.strerror or e
+            raise DiskError(f"{path}: cannot append the result ({why}); it is printed above") from e
 
 
 def _export(
@@ -126,25 +168,27 @@ def _export(
     rep_skills: int,
     rep_rollouts: int,
     record: dict[str, Any],
-) -> Path:
-    """Write i.i.d. rollouts and repeated rollouts of a few skills to an .npz; returns its path."""
-    if path.suffix != ".npz":
-        path = path.with_name(path.name + ".npz")
-    if not path.parent.is_dir():
-        raise UserError(f"--export-samples {path}: no such directory {path.parent}")
+) -> None:
+    """Write i.i.d. rollouts and repeated rollouts of a few skills to the .npz `path`, through a
+    temporary file beside it: a failed write leaves no file."""
     k_iid, k_u, k_rep = jax.random.split(key, 3)
     iid = draw(k_iid, num=samples)
     d = iid.z.shape[1]
     u = jax.random.uniform(k_u, (rep_skills, d), jnp.float32, -1.0, 1.0)
     rep = draw(k_rep, num=rep_skills * rep_rollouts, u=jnp.repeat(u, rep_rollouts, axis=0))
-    np.savez(
-        path,
-        z=np.asarray(iid.z),
-        obs_n=np.asarray(iid.obs_n),
-        state_n=np.asarray(iid.state_n),
-        rep_z=np.asarray(rep.z[::rep_rollouts]),
-        rep_state_n=np.asarray(rep.state_n).reshape(rep_skills, rep_rollouts, -1),
-        phi=np.float32(record["phi"]),
-        mi_nats=np.float32(record["mi_nats"]),
-    )
-    return path
+    arrays = {
+        "z": np.asarray(iid.z),
+        "obs_n": np.asarray(iid.obs_n),
+        "state_n": np.asarray(iid.state_n),
+        "rep_z": np.asarray(rep.z[::rep_rollouts]),
+        "rep_state_n": np.asarray(rep.state_n).reshape(rep_skills, rep_rollouts, -1),
+        "phi": np.float32(record["phi"]),
+        "mi_nats": np.float32(record["mi_nats"]),
+    }
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with tmp.open("wb") as out:
+            np.savez(out, **arrays)
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)

@@ -8,10 +8,13 @@ import dataclasses
 import signal
 import threading
 from collections.abc import Iterator
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
-from secli.config import PipelineConfig
-from secli.errors import UserError
+from secli.errors import DiskError, OutOfMemoryError
+
+if TYPE_CHECKING:
+    from secli.config import PipelineConfig
 
 
 @contextlib.contextmanager
@@ -31,8 +34,8 @@ def _handling(handler: Any, *signals: signal.Signals) -> Iterator[None]:
 
 @contextlib.contextmanager
 def terminate_as_interrupt() -> Iterator[None]:
-    """SIGTERM (what schedulers and `kill` send) raises KeyboardInterrupt, so it saves and exits
-    like Ctrl-C (main thread only)."""
+    """SIGTERM (what schedulers and `kill` send) raises KeyboardInterrupt("SIGTERM"), so it stops
+    a command like Ctrl-C (main thread only; the exit code tells them apart)."""
 
     def interrupt(signum: int, frame: Any) -> None:
         raise KeyboardInterrupt(signal.Signals(signum).name)
@@ -47,13 +50,26 @@ class StopRequest:
 
     signal: str | None = None
 
+    def check(self) -> None:
+        """Raise KeyboardInterrupt(the signal's name) if a stop was requested."""
+        if self.signal is not None:
+            raise KeyboardInterrupt(self.signal)
+
+
+_active: StopRequest | None = None  # the request of the outermost `stop_on_signal` block
+
 
 @contextlib.contextmanager
 def stop_on_signal() -> Iterator[StopRequest]:
     """Within the block the first SIGINT or SIGTERM only records a stop request, which the
-    training loop reads between updates, so no library call (an orbax write, a progress refresh)
-    is cut off midway and left holding a lock; a second one raises KeyboardInterrupt at once.
-    Main thread only; elsewhere the request stays empty."""
+    caller reads at safe points (`StopRequest.check`, between updates), so no library call (an
+    import, an XLA compilation, an orbax write) is cut off midway; a second one raises
+    KeyboardInterrupt at once.  A nested block shares the outer one's request.  Main thread
+    only; elsewhere the request stays empty."""
+    global _active
+    if _active is not None:
+        yield _active
+        return
     request = StopRequest()
 
     def record(signum: int, frame: Any) -> None:
@@ -62,32 +78,41 @@ def stop_on_signal() -> Iterator[StopRequest]:
             raise KeyboardInterrupt(name)
         request.signal = name
 
-    with _handling(record, signal.SIGINT, signal.SIGTERM):
-        yield request
+    _active = request
+    try:
+        with _handling(record, signal.SIGINT, signal.SIGTERM):
+            yield request
+    finally:
+        _active = None
 
 
 @contextlib.contextmanager
-def out_of_memory_named(cfg: PipelineConfig, *extra: str) -> Iterator[None]:
+def out_of_memory_named(
+    cfg: PipelineConfig, *extra: str, writing: Path | None = None
+) -> Iterator[None]:
     """An out-of-memory error becomes one line naming the config's sizes (network widths, batch,
-    sample counts) and `extra` ones; a full disk, which tensorstore reports alike, says so."""
+    sample counts) and `extra` ones (`OutOfMemoryError`); a full disk, which tensorstore reports
+    alike, a `DiskError` naming `writing` (the folder being written)."""
     try:
         yield
     except Exception as e:
-        first = (str(e).strip().splitlines() or [""])[0][:160]
+        first = (str(e).strip().splitlines() or [""])[0]
         if not (isinstance(e, MemoryError) or first.startswith("RESOURCE_EXHAUSTED")):
             raise
         if "writing" in first.lower():  # tensorstore reports a full disk as RESOURCE_EXHAUSTED
-            raise UserError(
-                f"cannot write ({first}): free some disk space, then continue with --resume"
+            where = f"{writing}: " if writing is not None else ""
+            raise DiskError(
+                f"{where}cannot write a checkpoint (no space left on the device?): free some disk"
+                " space, then continue with --resume"
             ) from None
         sizes = [
             f"method.{f.name}={_plain(getattr(cfg.method, f.name))}"
             for f in dataclasses.fields(cfg.method)
             if any(word in f.name for word in ("hidden", "batch", "samples", "maps"))
         ]
-        raise UserError(
-            f"out of memory ({first or type(e).__name__}) with {', '.join([*sizes, *extra])}:"
-            " make them smaller"
+        raise OutOfMemoryError(
+            f"out of memory ({first[:160] or type(e).__name__}) with"
+            f" {', '.join([*sizes, *extra])}: make them smaller"
         ) from None
 
 

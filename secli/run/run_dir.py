@@ -20,7 +20,7 @@ import jax
 
 from secli.config import PipelineConfig, load_pipeline
 from secli.errors import UserError
-from secli.run.checkpoint import Checkpoints
+from secli.run.checkpoint import CheckpointGone, Checkpoints
 from secli.run.compiled import Compiled, compile_method
 
 CONFIG, METRICS, EVALS, CHECKPOINTS = "config.yaml", "metrics.jsonl", "eval.jsonl", "checkpoints"
@@ -79,9 +79,27 @@ def load_skillset(target: str | Path, step: int | None = None) -> Skillset:
     compiled = compile_method(cfg)
     abstract = jax.eval_shape(compiled.init, jax.random.PRNGKey(cfg.seed))
     with Checkpoints(ckpt_dir) as ckpt:
-        step = ckpt.latest() if step is None else step
+        state, step = _restore(ckpt, abstract, step)
+    algo = compiled.algo
+    phi, pi = algo.greedy(state)
+
+    def policy_mean(obs: jax.Array, z: jax.Array) -> jax.Array:
+        return algo.policy_mean(pi, state.norm, obs, z[None])
+
+    return Skillset(cfg, run_dir, int(step), compiled, state, phi, pi, policy_mean)
+
+
+def _restore(ckpt: Checkpoints, abstract: Any, step: int | None) -> tuple[Any, int]:
+    """(state, update) of checkpoint `step`, or of the latest: a live run may delete that one
+    while it is read (retention), and then the new latest is read."""
+    for _ in range(5):
+        update = ckpt.latest() if step is None else step
         try:
-            state, _ = ckpt.restore(abstract, step)
+            return ckpt.restore(abstract, update)[0], int(update)
+        except CheckpointGone:
+            if step is not None:
+                raise
+            ckpt.reload()
         except UserError as e:
             good = ckpt.newest_good(abstract)
             advice = (
@@ -90,13 +108,7 @@ def load_skillset(target: str | Path, step: int | None = None) -> Skillset:
                 else (f"the newest checkpoint that restores is update {good}: pass --step {good}")
             )
             raise UserError(f"{e}; {advice}") from None
-    algo = compiled.algo
-    phi, pi = algo.greedy(state)
-
-    def policy_mean(obs: jax.Array, z: jax.Array) -> jax.Array:
-        return algo.policy_mean(pi, state.norm, obs, z[None])
-
-    return Skillset(cfg, run_dir, int(step), compiled, state, phi, pi, policy_mean)
+    raise UserError(f"{ckpt.directory}: the run is saving checkpoints too fast to read; try again")
 
 
 def _locate(target: Path, step: int | None) -> tuple[Path, int | None]:

@@ -45,6 +45,14 @@ def _acquire(path: Path, mine: str) -> None:
             fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
         except FileExistsError:
             owner = _live_owner(path)
+            if owner is not None and owner.startswith("PID") and "host" not in owner:
+                command = _command_of(int(owner.split()[1]))
+                if command is not None and "secli" not in command:  # the PID was reused
+                    raise UserError(
+                        f"{path}: its process ({owner}) is alive but is not secli ({command[:80]});"
+                        " the lock is probably left by a run that was killed: delete it if no"
+                        " secli run is live in this directory"
+                    ) from None
             if owner is not None:
                 raise UserError(
                     f"{path.parent}: another secli process ({owner}) is training in this run"
@@ -80,3 +88,12 @@ def _live_owner(path: Path) -> str | None:
     except PermissionError:
         pass  # alive, owned by another user
     return f"PID {pid}"
+
+
+def _command_of(pid: int) -> str | None:
+    """The command line of process `pid` (Linux /proc), or None where it cannot be read."""
+    try:
+        raw = Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return None
+    return raw.replace(b"\0", b" ").decode(errors="replace").strip() or None

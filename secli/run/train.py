@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import os
 import shutil
 import time
 from collections.abc import Callable, Iterator
@@ -22,16 +23,11 @@ import numpy as np
 from rich.console import Console
 
 from secli.config import PipelineConfig, config_to_dict, dump_yaml
-from secli.errors import UserError
+from secli.errors import DivergedError, UserError
 from secli.run import distributed
-from secli.run.checkpoint import Checkpoints
+from secli.run.checkpoint import Checkpoints, is_step_folder
 from secli.run.compiled import Compiled, compile_method, resolve_devices
-from secli.run.failures import (
-    StopRequest,
-    out_of_memory_named,
-    stop_on_signal,
-    terminate_as_interrupt,
-)
+from secli.run.failures import StopRequest, out_of_memory_named, stop_on_signal
 from secli.run.jsonl import read_records
 from secli.run.metrics_log import MetricsLog
 from secli.run.progress import TrainProgress
@@ -39,6 +35,7 @@ from secli.run.run_dir import (
     CHECKPOINTS,
     CONFIG,
     DAMAGED,
+    EVALS,
     METRICS,
     RESUMABLE_SECTIONS,
     RUN_OUTPUTS,
@@ -50,11 +47,14 @@ from secli.run.run_lock import run_lock
 
 class Interrupted(Exception):
     """Training was stopped by Ctrl-C (or SIGTERM) at `update`; `saved` tells whether its
-    checkpoint was saved, and `why_not` why it was not."""
+    checkpoint was saved, `why_not` why it was not, `signal` which one ("SIGINT", "SIGTERM")."""
 
-    def __init__(self, update: int, run_dir: Path, saved: bool, why_not: str = "") -> None:
+    def __init__(
+        self, update: int, run_dir: Path, saved: bool, why_not: str = "", signal: str = "SIGINT"
+    ) -> None:
         super().__init__(f"interrupted at update {update}")
         self.update, self.run_dir, self.saved, self.why_not = update, run_dir, saved, why_not
+        self.signal = signal
 
 
 class TrainResult(NamedTuple):
@@ -78,16 +78,21 @@ def train(
     """Train `cfg.method` for `cfg.train.updates` updates in `run_dir`, or until the run has
     trained `cfg.train.minutes` (checked at log lines; then a checkpoint of that update).
 
-    A fresh run refuses a directory that already holds one unless `force` (which deletes only
-    secli's files there: `RUN_OUTPUTS`).  `resume` continues from the latest checkpoint that
-    restores (from update 0 if none was saved; newer damaged ones are set aside); the pipeline
-    may differ from the run's config.yaml only in `RESUMABLE_SECTIONS`, and config.yaml is
-    rewritten with the new values.  Checkpoints: update 0, every `train.checkpoint_every`, the
-    last, and on Ctrl-C or SIGTERM (then `Interrupted` is raised): in the update loop the first
-    signal stops training between two updates, a second one interrupts at once.  A non-finite
-    metric or state stops training with a `UserError`; the bad state is not saved.  The run
-    directory is locked while training (`secli.run.run_lock`): a second `train` on a live run is
-    refused.
+    A fresh run refuses a directory that already holds one (a saved checkpoint, metrics or
+    evaluations; a config.yaml alone, of a run that saved nothing, only if it is another
+    pipeline's) unless `force`, which deletes only secli's files there (`RUN_OUTPUTS`) and
+    refuses if checkpoints/ holds anything but step folders.  `resume` continues from the latest
+    checkpoint that restores (newer damaged ones are then set aside) and refuses if none does;
+    the pipeline may differ from the run's config.yaml only in `RESUMABLE_SECTIONS`.  Nothing on
+    disk changes before the restore has succeeded, and nothing at all if the run is already
+    trained that far; else config.yaml is rewritten with the new values.  Checkpoints: update 0,
+    every `train.checkpoint_every`, the last, and on Ctrl-C or SIGTERM (then `Interrupted` is
+    raised).  From the start the first signal only requests a stop, honoured at a safe point (a
+    stop before update 0 is saved leaves no config.yaml or checkpoints/ behind and raises
+    KeyboardInterrupt; in the update loop, between two updates); a second one interrupts at
+    once.  A non-finite metric or state stops training with a `DivergedError`; the bad state is
+    not saved.  The run directory is locked while training (`secli.run.run_lock`): a second
+    `train` on a live run is refused.
 
     metrics.jsonl gets a line every `train.log_every` updates and at the last: `update` (updates
     done), `wall_s`, every metric of that update as a float, and `updates_per_s` (since the
@@ -104,13 +109,14 @@ def train(
     run_dir = Path(run_dir)
     if resume and force:
         raise UserError("--resume and --force exclude each other: continue the run or replace it")
-    devices = resolve_devices(cfg.train.devices, cfg.method.id)
     with contextlib.ExitStack() as held:
-        held.enter_context(terminate_as_interrupt())
-        held.enter_context(out_of_memory_named(cfg))
+        stop = held.enter_context(stop_on_signal())  # from here a signal stops at a safe point
+        held.enter_context(out_of_memory_named(cfg, writing=run_dir / CHECKPOINTS))
+        devices = resolve_devices(cfg.train.devices, cfg.method.id)
         if primary:
             held.enter_context(run_lock(run_dir))  # one writer: refuse a live run's directory
-        return _train(cfg, run_dir, devices, resume, force, console)
+        stop.check()
+        return _train(cfg, run_dir, devices, resume, force, console, stop)
 
 
 def _train(
@@ -120,50 +126,121 @@ def _train(
     resume: bool,
     force: bool,
     console: Console,
+    stop: StopRequest,
 ) -> TrainResult:
     primary = distributed.is_primary()
     _check_run_dir(cfg, run_dir, resume, force)
     distributed.barrier("secli-run-dir-checked")  # every process has read it before it changes
+    compiled = compile_method(cfg, len(devices))
+    stop.check()
+    if resume:
+        return _resume(cfg, run_dir, devices, compiled, console, stop)
     if primary:
         _claim_run_dir(cfg, run_dir, force)
     distributed.barrier("secli-run-dir-claimed")
-    compiled = compile_method(cfg, len(devices))
-    total = cfg.train.updates
-    with Checkpoints(run_dir / CHECKPOINTS, keep=cfg.train.keep) as ckpt:
-        if ckpt.latest() is None:
+    saved = False
+    try:
+        with Checkpoints(run_dir / CHECKPOINTS, keep=cfg.train.keep) as ckpt:
             base_key = jax.random.PRNGKey(cfg.seed)
             state = compiled.init(base_key)  # placed as a restored state is: one compiled update
-            start, wall = 0, 0.0
+            stop.check()
             ckpt.save(0, state, _meta(0, base_key, 0.0))
-        else:
-            abstract = jax.eval_shape(compiled.init, jax.random.PRNGKey(cfg.seed))
-            if primary:
-                for note in ckpt.set_aside_damaged(abstract, run_dir / DAMAGED):
-                    _say(console, f"warning: {note}")
-            distributed.barrier("secli-checkpoints-checked")
-            ckpt.reload()
-            state, meta = ckpt.restore(abstract)
-            start, wall = int(meta["update"]), float(meta["wall_s"])
-            base_key = jnp.asarray(meta["key"], jnp.uint32)
-        if primary:
-            _truncate_metrics(run_dir / METRICS, start)
-        minutes = cfg.train.minutes
-        if start >= total or distributed.agree(0 < minutes <= wall / 60):
-            limit = f"train.updates = {total}" if start >= total else f"train.minutes = {minutes}"
-            _say(console, f"{run_dir}: already trained to update {start} ({limit})")
-            return TrainResult(run_dir, start, total, 0, wall)
-        names = ", ".join(str(d) for d in devices)
-        _say(console, f"devices: {names}   |π| = {compiled.algo.num_params} parameters")
-        budget = f" or {minutes:g} minutes of training" if minutes else ""
-        _say(
-            console, f"training {cfg.name}: updates {start} -> {total}{budget}   run dir: {run_dir}"
-        )
-        with stop_on_signal() as stop:  # from here a signal stops training between updates
-            done, wall = _loop(
-                cfg, compiled, ckpt, state, base_key, start, wall, run_dir, console, stop
+            ckpt.wait()
+            saved = True  # from here the directory holds a run
+            return _run(
+                cfg, run_dir, devices, compiled, ckpt, state, base_key, 0, 0.0, console, stop
             )
-        if stop.signal:  # it came with the last update: the run is whole, but what follows stops
-            raise Interrupted(done, run_dir, True)
+    except KeyboardInterrupt:
+        if primary and not saved:  # nothing trained: leave no half-claimed run directory
+            _unclaim_run_dir(run_dir)
+        raise
+
+
+def _resume(
+    cfg: PipelineConfig,
+    run_dir: Path,
+    devices: list[Any],
+    compiled: Compiled,
+    console: Console,
+    stop: StopRequest,
+) -> TrainResult:
+    """Continue the run in `run_dir` from its newest checkpoint that restores; nothing on disk
+    changes before that restore has succeeded, and nothing at all if the run is already done."""
+    primary = distributed.is_primary()
+    ckpt_dir = run_dir / CHECKPOINTS
+    steps = [n for n in os.listdir(ckpt_dir) if n.isdigit()] if ckpt_dir.is_dir() else []
+    if not steps:
+        raise UserError(_nothing_to_resume(run_dir))
+    with Checkpoints(ckpt_dir, keep=cfg.train.keep) as ckpt:
+        abstract = jax.eval_shape(compiled.init, jax.random.PRNGKey(cfg.seed))
+        good = ckpt.newest_good(abstract)
+        if good is None:
+            ckpt.set_aside_damaged(abstract, run_dir / DAMAGED)  # raises, moving nothing
+        state, meta = ckpt.restore(abstract, good)
+        start, wall = int(meta["update"]), float(meta["wall_s"])
+        base_key = jnp.asarray(meta["key"], jnp.uint32)
+        stop.check()
+        minutes = cfg.train.minutes
+        if start >= cfg.train.updates or distributed.agree(0 < minutes <= wall / 60):
+            limit = (
+                f"train.updates = {cfg.train.updates}"
+                if start >= cfg.train.updates
+                else f"train.minutes = {minutes}"
+            )
+            _say(console, f"{run_dir}: already trained to update {start} ({limit}); unchanged")
+            return TrainResult(run_dir, start, cfg.train.updates, 0, wall)
+        if primary:  # the restore succeeded: now the run directory may change
+            for note in ckpt.set_aside_damaged(abstract, run_dir / DAMAGED):
+                _say(console, f"warning: {note}")
+            (run_dir / CONFIG).write_text(dump_yaml(cfg), encoding="utf-8")
+            _truncate_metrics(run_dir / METRICS, start)
+        distributed.barrier("secli-checkpoints-checked")
+        ckpt.reload()
+        return _run(
+            cfg, run_dir, devices, compiled, ckpt, state, base_key, start, wall, console, stop
+        )
+
+
+def _nothing_to_resume(run_dir: Path) -> str:
+    """Why `run_dir` has no checkpoint to resume from, and how to start over."""
+    ckpt_dir, damaged, metrics = run_dir / CHECKPOINTS, run_dir / DAMAGED, run_dir / METRICS
+    if ckpt_dir.exists() and not ckpt_dir.is_dir():
+        found = f"{ckpt_dir} is a file, not a folder of checkpoints"
+    elif not ckpt_dir.exists():
+        found = f"{ckpt_dir} is missing"
+    else:
+        found = f"{ckpt_dir} holds no saved checkpoint"
+    if damaged.is_dir() and any(damaged.iterdir()):
+        found += f" ({damaged} holds the ones that did not restore)"
+    if metrics.is_file() and metrics.stat().st_size > 0 or damaged.is_dir():
+        advice = "start over with --force (deletes this run's files)"
+    else:  # a run that never saved: a plain start accepts this directory
+        advice = "start the run without --resume"
+    return f"{run_dir}: nothing to resume: {found}; {advice}"
+
+
+def _run(
+    cfg: PipelineConfig,
+    run_dir: Path,
+    devices: list[Any],
+    compiled: Compiled,
+    ckpt: Checkpoints,
+    state: Any,
+    base_key: jax.Array,
+    start: int,
+    wall: float,
+    console: Console,
+    stop: StopRequest,
+) -> TrainResult:
+    """Train from `start` (its `state` restored or initial) and say where it ended."""
+    total, minutes = cfg.train.updates, cfg.train.minutes
+    names = ", ".join(str(d) for d in devices)
+    _say(console, f"devices: {names}   |π| = {compiled.algo.num_params} parameters")
+    budget = f" or {minutes:g} minutes of training" if minutes else ""
+    _say(console, f"training {cfg.name}: updates {start} -> {total}{budget}   run dir: {run_dir}")
+    done, wall = _loop(cfg, compiled, ckpt, state, base_key, start, wall, run_dir, console, stop)
+    if stop.signal:  # it came with the last update: the run is whole, but what follows stops
+        raise Interrupted(done, run_dir, True, signal=stop.signal)
     return TrainResult(run_dir, done, total, done - start, wall)
 
 
@@ -222,18 +299,20 @@ def _loop(
                     ckpt.save(done, state, _meta(done, base_key, wall0 + time.perf_counter() - t0))
                 if out_of_time:
                     break
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as e:
         state, done, _ = carry
+        name = stop.signal or (str(e.args[0]) if e.args else "SIGINT")
         try:
             ckpt.wait()  # a write in flight completes first
             if not bool(compiled.finite(state)):
-                raise Interrupted(done, run_dir, False, "state non-finite, NOT saved") from None
+                why = "state non-finite, NOT saved"
+                raise Interrupted(done, run_dir, False, why, name) from None
             ckpt.save(done, state, _meta(done, base_key, wall0 + time.perf_counter() - t0))
             ckpt.wait()
         except KeyboardInterrupt:  # a second Ctrl-C while saving: what is on disk is unknown
             why = "interrupted again while saving it: resume continues from the newest good one"
-            raise Interrupted(done, run_dir, False, why) from None
-        raise Interrupted(done, run_dir, True) from None
+            raise Interrupted(done, run_dir, False, why, name) from None
+        raise Interrupted(done, run_dir, True, signal=name) from None
     return carry[1], wall0 + time.perf_counter() - t0
 
 
@@ -252,8 +331,8 @@ def _advance(update_at: Callable, base_key: jax.Array, carry: tuple) -> tuple[An
     return state, done + 1, metrics
 
 
-def _diverged(update: int, what: str, ckpt: Checkpoints) -> UserError:
-    return UserError(
+def _diverged(update: int, what: str, ckpt: Checkpoints) -> DivergedError:
+    return DivergedError(
         f"training diverged at update {update}: non-finite {what}; the bad state was not saved;"
         f" last good checkpoint: update {ckpt.latest()} in {ckpt.directory}"
     )
@@ -271,22 +350,23 @@ def _check_run_dir(cfg: PipelineConfig, run_dir: Path, resume: bool, force: bool
     """`UserError` unless `cfg` may train in `run_dir`: resume a run of the same trajectory, or
     start one where none is (or `force`).  Reads only."""
     if resume:
-        saved = read_run_config(run_dir)
-        changed = _trajectory_changes(saved, cfg)
+        changed = _trajectory_changes(read_run_config(run_dir), cfg)
         if changed:
             raise UserError(
                 f"{run_dir}: cannot resume: the pipeline differs from the run's {CONFIG} in"
                 f" {', '.join(changed)}; only {', '.join(RESUMABLE_SECTIONS)} may change on resume"
                 " (use --force to start over)"
             )
-    elif not force and (run_dir / CHECKPOINTS).is_dir() and not (run_dir / CONFIG).is_file():
-        raise no_config(run_dir)
-    elif not force and any((run_dir / name).exists() for name in (CONFIG, METRICS, CHECKPOINTS)):
+        return
+    foreign = _not_written_by_secli(run_dir)
+    if foreign:
+        more = f" (and {len(foreign) - 1} more)" if len(foreign) > 1 else ""
+        what = "--force deletes only what secli wrote for a run, and" if force else "but"
         raise UserError(
-            f"{run_dir} already holds a run; pass --resume to continue it"
-            " or --force to delete it and start over"
+            f"{run_dir} is to hold this run's {CHECKPOINTS}/, {what} {foreign[0]}{more} is not"
+            " a checkpoint of it; choose another --run-dir or move that away"
         )
-    elif force:
+    if force:
         found = [name for name in RUN_OUTPUTS if (run_dir / name).exists()]
         if found and not _is_secli_run(run_dir):
             raise UserError(
@@ -294,6 +374,55 @@ def _check_run_dir(cfg: PipelineConfig, run_dir: Path, resume: bool, force: bool
                 f" here {'is' if len(found) == 1 else 'are'} not one (no valid secli {CONFIG});"
                 " choose another --run-dir or move them away"
             )
+        return
+    saved = _saved_steps(run_dir)
+    if saved and not (run_dir / CONFIG).is_file():
+        raise no_config(run_dir)
+    if saved or _nonempty(run_dir / METRICS) or (run_dir / EVALS).exists():
+        raise UserError(
+            f"{run_dir} already holds a run; pass --resume to continue it"
+            " or --force to delete it and start over"
+        )
+    if (run_dir / CONFIG).exists():  # a run that saved nothing: the same pipeline may start it
+        config = run_dir / CONFIG
+        try:
+            same = not _trajectory_changes(read_run_config(run_dir), cfg)
+        except UserError:
+            raise UserError(
+                f"{config} is not a secli run's config; choose another --run-dir or move it away"
+            ) from None
+        if not same:
+            raise UserError(
+                f"{config} is another pipeline's config (its run saved no checkpoint); pass"
+                " --force to replace it, or choose another --run-dir"
+            )
+
+
+def _not_written_by_secli(run_dir: Path) -> list[str]:
+    """What is in `run_dir`'s checkpoints/ (and damaged-checkpoints/) but not a step folder."""
+    found = []
+    for name in (CHECKPOINTS, DAMAGED):
+        folder = run_dir / name
+        if folder.exists() and not folder.is_dir():
+            found.append(str(folder))
+        elif folder.is_dir():
+            found += sorted(str(p) for p in folder.iterdir() if not _is_step(p, name))
+    return found
+
+
+def _is_step(path: Path, folder: str) -> bool:
+    """A step folder orbax writes (or, set aside, `<update>.<n>` in damaged-checkpoints/)."""
+    name = path.name if folder == CHECKPOINTS else path.name.split(".")[0]
+    return path.is_dir() and is_step_folder(name)
+
+
+def _saved_steps(run_dir: Path) -> list[str]:
+    folder = run_dir / CHECKPOINTS
+    return [n for n in os.listdir(folder) if n.isdigit()] if folder.is_dir() else []
+
+
+def _nonempty(path: Path) -> bool:
+    return path.is_file() and path.stat().st_size > 0
 
 
 def _is_secli_run(run_dir: Path) -> bool:
@@ -306,16 +435,32 @@ def _is_secli_run(run_dir: Path) -> bool:
 
 
 def _claim_run_dir(cfg: PipelineConfig, run_dir: Path, force: bool) -> None:
-    """Clear the run directory (`force`: secli's outputs only, checked by `_check_run_dir`);
-    write the resolved config.yaml."""
+    """Clear the run directory (`force`: secli's outputs only, checked by `_check_run_dir`;
+    else the half-written folder of a killed first save); write the resolved config.yaml."""
     if force:
         for path in (run_dir / name for name in RUN_OUTPUTS):
             if path.is_dir():
                 shutil.rmtree(path)
             elif path.exists():
                 path.unlink()
+    elif (run_dir / CHECKPOINTS).is_dir():
+        for path in (run_dir / CHECKPOINTS).iterdir():  # no finished step: checked
+            shutil.rmtree(path)
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / CONFIG).write_text(dump_yaml(cfg), encoding="utf-8")
+
+
+def _unclaim_run_dir(run_dir: Path) -> None:
+    """Undo `_claim_run_dir` of a run stopped before it saved update 0 (best effort): no
+    checkpoints/ and no config.yaml, so the directory is as a plain `secli train` accepts."""
+    folder = run_dir / CHECKPOINTS
+    with contextlib.suppress(OSError):
+        if folder.is_dir():
+            for path in folder.iterdir():
+                if not path.name.isdigit():  # the unfinished write of update 0
+                    shutil.rmtree(path)
+            folder.rmdir()
+        (run_dir / CONFIG).unlink()
 
 
 def _trajectory_changes(old: PipelineConfig, new: PipelineConfig) -> list[str]:
