@@ -242,9 +242,10 @@ def train(
 
     The run directory gets config.yaml, metrics.jsonl and checkpoints/.
     Checkpoints: update 0, every train.checkpoint_every updates and the last
-    (the latest train.keep are kept, and update 0).  Ctrl-C saves one and
-    exits 130; --resume then continues exactly where the run stopped.  A NaN
-    or inf metric stops training (exit 2) without saving the bad state.
+    (the latest train.keep are kept, and update 0).  Ctrl-C or SIGTERM saves
+    one and exits 130 or 143; --resume then continues exactly where the run
+    stopped.  A NaN or inf metric stops training (exit 3) without saving the
+    bad state.  Exit codes: docs/exit-codes.md.
     A multi-host run (--coordinator) needs train.devices=auto and a run
     directory every host sees; process 0 writes the files.
 

@@ -23,7 +23,7 @@ import numpy as np
 from rich.console import Console
 
 from secli.config import PipelineConfig, config_to_dict, dump_yaml
-from secli.errors import DivergedError, UserError
+from secli.errors import DiskError, DivergedError, UserError
 from secli.run import distributed
 from secli.run.checkpoint import Checkpoints, is_step_folder
 from secli.run.compiled import Compiled, compile_method, resolve_devices
@@ -116,7 +116,15 @@ def train(
         if primary:
             held.enter_context(run_lock(run_dir))  # one writer: refuse a live run's directory
         stop.check()
-        return _train(cfg, run_dir, devices, resume, force, console, stop)
+        try:
+            return _train(cfg, run_dir, devices, resume, force, console, stop)
+        except OSError as e:
+            if e.filename:  # the command line names it
+                raise
+            raise DiskError(  # a write without a name (metrics.jsonl, a checkpoint's file)
+                f"{run_dir}: cannot write ({e.strerror or e}); free some disk space or fix its"
+                " permissions, then continue with --resume"
+            ) from None
 
 
 def _train(
