@@ -84,6 +84,9 @@ def command(fn: Callable[..., Any] | None = None, *, name: str | None = None) ->
         except UserError as e:
             typer.echo(f"secli: error: {e}", err=True)
             raise typer.Exit(e.code) from None
+        except KeyboardInterrupt as e:  # train and run say more (`_on_interrupt`)
+            name = e.args[0] if e.args and isinstance(e.args[0], str) else None
+            raise _say_interrupted("interrupted", name) from None
         except OSError as e:  # a full or read-only disk, a file where a folder should be
             where = f"{e.filename}: " if e.filename else ""
             typer.echo(f"secli: error: {where}{e.strerror or e}", err=True)
@@ -538,24 +541,23 @@ def _on_interrupt(
     except KeyboardInterrupt as e:
         signal_name = e.args[0] if e.args and isinstance(e.args[0], str) else None
         if "train" in where:
-            typer.echo(
+            line = (
                 f"interrupted after training to update {where['train'].update} (saved), before"
-                f" the remaining stages finished; continue with: {again()}",
-                err=True,
+                f" the remaining stages finished; continue with: {again()}"
             )
         elif where.get("resume"):
-            typer.echo("interrupted before training resumed; the run is as it was", err=True)
+            line = "interrupted before training resumed; the run is as it was"
         else:
-            typer.echo("interrupted before training started; nothing saved", err=True)
-        raise typer.Exit(signal_exit_code(signal_name)) from None
+            line = "interrupted before training started; nothing saved"
+        raise _say_interrupted(line, signal_name) from None
     except Exception as e:
         from secli.run.train import Interrupted
 
         if not isinstance(e, Interrupted):
             raise
         saved = "checkpoint saved" if e.saved else e.why_not
-        typer.echo(f"interrupted at update {e.update}; {saved}; resume with: {again()}", err=True)
-        raise typer.Exit(signal_exit_code(e.signal)) from None
+        line = f"interrupted at update {e.update}; {saved}; resume with: {again()}"
+        raise _say_interrupted(line, e.signal) from None
 
 
 def _print_train(result: Any) -> None:
@@ -676,15 +678,28 @@ def main(argv: list[str] | None = None) -> None:
     the process exits at once, without the interpreter's teardown, which can crash while XLA's
     threads still run (everything secli writes is closed by then).
     """
-    from secli.run.failures import terminate_as_interrupt
+    from secli.run.failures import interrupts_named
 
-    with terminate_as_interrupt():
+    with interrupts_named() as received:
         code = _run_app(argv)
     if code in (ExitCode.SIGINT, ExitCode.SIGTERM):
+        if not _interrupt_said:  # stopped while Typer parsed: it exits 130 and says nothing
+            typer.echo("interrupted while starting; nothing done", err=True)
+            code = signal_exit_code(received[-1] if received else None)
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(code)
     raise SystemExit(code)
+
+
+_interrupt_said: list[str] = []  # the `interrupted ...` line printed, if one was
+
+
+def _say_interrupted(line: str, signal_name: str | None) -> typer.Exit:
+    """Print `line` (one `interrupted ...` line) to stderr; the Exit of `signal_name`'s code."""
+    typer.echo(line, err=True)
+    _interrupt_said.append(line)
+    return typer.Exit(signal_exit_code(signal_name))
 
 
 def _run_app(argv: list[str] | None) -> int:
@@ -702,11 +717,6 @@ def _run_app(argv: list[str] | None) -> int:
             where = getattr(getattr(e, "ctx", None), "command_path", "secli")
             typer.echo(f"secli: error: {message} (see: {where} --help)", err=True)
         code = ExitCode.USAGE
-    except typer.Abort as e:  # Ctrl-C (or SIGTERM) outside a training: click said nothing
-        cause = e.__cause__
-        name = cause.args[0] if isinstance(cause, KeyboardInterrupt) and cause.args else None
-        typer.echo("interrupted", err=True)
-        code = signal_exit_code(name if isinstance(name, str) else None)
     return int(code or 0)
 
 

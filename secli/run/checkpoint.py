@@ -93,10 +93,10 @@ class Checkpoints:
         args = ocp.args.Composite(
             state=ocp.args.StandardRestore(abstract_state), meta=ocp.args.JsonRestore()
         )
+        _quiet_late_asyncio_noise()  # before: a failing read's callbacks may run during it
         try:
             restored = self._manager.restore(update, args=args)
         except Exception as e:  # orbax/tensorstore raise many types for a damaged checkpoint
-            _quiet_late_asyncio_noise()
             if not (self.directory / str(update)).exists():
                 raise CheckpointGone(
                     f"{self.directory / str(update)}: deleted while it was read (a live run keeps"
@@ -193,8 +193,8 @@ class _WithoutForeignThreads:
 
 
 def _quiet_late_asyncio_noise() -> None:
-    """After a failed restore: silence the late callbacks of its reads (see
-    `_WithoutForeignThreads`) and the coroutines it left unawaited."""
+    """Silence the late callbacks of the reads of a restore that fails (see
+    `_WithoutForeignThreads`) and the coroutines it leaves unawaited."""
     if not isinstance(sys.stderr, _WithoutForeignThreads):
         sys.stderr = _WithoutForeignThreads(sys.stderr)
     previous = sys.unraisablehook

@@ -33,15 +33,18 @@ def _handling(handler: Any, *signals: signal.Signals) -> Iterator[None]:
 
 
 @contextlib.contextmanager
-def terminate_as_interrupt() -> Iterator[None]:
-    """SIGTERM (what schedulers and `kill` send) raises KeyboardInterrupt("SIGTERM"), so it stops
-    a command like Ctrl-C (main thread only; the exit code tells them apart)."""
+def interrupts_named() -> Iterator[list[str]]:
+    """SIGINT and SIGTERM (what schedulers and `kill` send) raise KeyboardInterrupt(its name),
+    so SIGTERM stops a command as Ctrl-C does; the names received are appended to the list
+    yielded, for the exit code (main thread only)."""
+    received: list[str] = []
 
     def interrupt(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt(signal.Signals(signum).name)
+        received.append(signal.Signals(signum).name)
+        raise KeyboardInterrupt(received[-1])
 
-    with _handling(interrupt, signal.SIGTERM):
-        yield
+    with _handling(interrupt, signal.SIGINT, signal.SIGTERM):
+        yield received
 
 
 @dataclasses.dataclass
