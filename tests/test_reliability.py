@@ -373,3 +373,22 @@ def test_a_signal_at_any_moment_of_the_start_exits_cleanly(
         assert not (run_dir / ".secli.lock").exists()
         if run_dir.exists():
             _dir_is_accepted(smoke_cli, run_dir)
+
+
+def test_a_signal_during_the_eval_stage_of_run(
+    smoke_cli, tmp_path: Path, reference: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Not "before training started; nothing saved": training is whole, the line gives the
+    command that runs the remaining stages, and the exit code is the signal's."""
+    from secli.run import pipeline
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt("SIGTERM")
+
+    monkeypatch.setattr(pipeline, "evaluate_run", interrupted)
+    run_dir = _copy(reference, tmp_path)
+    result = smoke_cli(run_dir, "--resume", command="run")
+    assert result.exit_code == ExitCode.SIGTERM, result.output
+    [line] = result.stderr.splitlines()
+    assert line.startswith("interrupted after training to update 20 (saved)"), line
+    assert line.endswith(f"--run-dir {run_dir} --resume") and "secli run " in line
