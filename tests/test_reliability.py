@@ -49,19 +49,21 @@ def _one_line(result, code: int) -> str:
 
 
 # ----------------------------------------------------------------------------------- --force
-@pytest.mark.parametrize("foreign", ["other_run/model.bin", "README.txt"])
+@pytest.mark.parametrize(
+    "foreign", ["checkpoints/other_run/model.bin", "checkpoints/README.txt", "figures/notes.txt"]
+)
 def test_force_refuses_what_is_not_this_runs_checkpoint(
     smoke_cli, tmp_path: Path, reference: Path, foreign: str
 ) -> None:
-    """A valid config.yaml does not make checkpoints/ all secli's: another run's folder or a
-    user's file there is named, and nothing is deleted."""
+    """A valid config.yaml does not make checkpoints/ (or figures/) all secli's: another run's
+    folder or a user's file there is named, and nothing is deleted."""
     run_dir = _copy(reference, tmp_path)
-    path = run_dir / "checkpoints" / foreign
+    path = run_dir / foreign
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("the user's")
     before = _snapshot(run_dir)
     line = _one_line(smoke_cli(run_dir, "--force"), 2)
-    assert "--force deletes only" in line and foreign.split("/")[0] in line
+    assert "--force deletes only" in line and str(run_dir.joinpath(*foreign.split("/")[:2])) in line
     assert _snapshot(run_dir) == before
 
 

@@ -39,6 +39,7 @@ from secli.run.run_dir import (
     METRICS,
     RESUMABLE_SECTIONS,
     RUN_OUTPUTS,
+    TENSORBOARD,
     no_config,
     read_run_config,
 )
@@ -366,13 +367,13 @@ def _check_run_dir(cfg: PipelineConfig, run_dir: Path, resume: bool, force: bool
                 " (use --force to start over)"
             )
         return
-    foreign = _not_written_by_secli(run_dir)
+    foreign = _not_written_by_secli(run_dir, force)
     if foreign:
         more = f" (and {len(foreign) - 1} more)" if len(foreign) > 1 else ""
         what = "--force deletes only what secli wrote for a run, and" if force else "but"
         raise UserError(
-            f"{run_dir} is to hold this run's {CHECKPOINTS}/, {what} {foreign[0]}{more} is not"
-            " a checkpoint of it; choose another --run-dir or move that away"
+            f"{run_dir} is to hold this run's outputs, {what} {foreign[0]}{more} is not one of"
+            " them; choose another --run-dir or move that away"
         )
     if force:
         found = [name for name in RUN_OUTPUTS if (run_dir / name).exists()]
@@ -406,22 +407,37 @@ def _check_run_dir(cfg: PipelineConfig, run_dir: Path, resume: bool, force: bool
             )
 
 
-def _not_written_by_secli(run_dir: Path) -> list[str]:
-    """What is in `run_dir`'s checkpoints/ (and damaged-checkpoints/) but not a step folder."""
+def _not_written_by_secli(run_dir: Path, force: bool) -> list[str]:
+    """What is in `run_dir`'s checkpoints/ (and damaged-checkpoints/) but not a step folder; with
+    `force`, also what is in figures/, hier/ and tensorboard/ but not a file secli writes there."""
     found = []
-    for name in (CHECKPOINTS, DAMAGED):
+    for name, ours in _OURS.items():
         folder = run_dir / name
+        if not force and name not in (CHECKPOINTS, DAMAGED):
+            continue
         if folder.exists() and not folder.is_dir():
             found.append(str(folder))
         elif folder.is_dir():
-            found += sorted(str(p) for p in folder.iterdir() if not _is_step(p, name))
+            found += sorted(str(p) for p in folder.iterdir() if not ours(p))
     return found
 
 
-def _is_step(path: Path, folder: str) -> bool:
-    """A step folder orbax writes (or, set aside, `<update>.<n>` in damaged-checkpoints/)."""
-    name = path.name if folder == CHECKPOINTS else path.name.split(".")[0]
-    return path.is_dir() and is_step_folder(name)
+def _is_hier_output(path: Path) -> bool:
+    """A `secli hier-policy` output folder: `hier/<task>/` with its summary, figure, policies."""
+    return path.is_dir() and {p.name for p in path.iterdir()} <= {
+        "summary.json",
+        "curves.png",
+        "policies",
+    }
+
+
+_OURS: dict[str, Callable[[Path], bool]] = {  # what secli writes in each folder of a run
+    CHECKPOINTS: lambda p: p.is_dir() and is_step_folder(p.name),
+    DAMAGED: lambda p: p.is_dir() and is_step_folder(p.name.split(".")[0]),  # `<update>.<n>`
+    "figures": lambda p: p.is_file() and p.suffix == ".png",
+    "hier": _is_hier_output,
+    TENSORBOARD: lambda p: p.is_file() and p.name.startswith("events.out.tfevents"),
+}
 
 
 def _saved_steps(run_dir: Path) -> list[str]:
