@@ -353,9 +353,11 @@ def test_a_signal_at_any_moment_of_the_start_exits_cleanly(
     """SIGINT or SIGTERM while Python and JAX import, while the update compiles, during the first
     update: its exit code (130 or 143), one line, no crash (it used to segfault, exit 139, after
     a KeyboardInterrupt raised inside JAX), and a directory a plain `secli train` accepts."""
-    moments = [(0.3, signal.SIGTERM), (1.5, signal.SIGINT), (4.0, signal.SIGTERM)]
-    moments += [(7.0, signal.SIGINT), (11.0, signal.SIGTERM)]
-    for i, (delay, sig) in enumerate(moments):
+    moments = [(0.3, signal.SIGTERM, 1), (1.5, signal.SIGINT, 1), (4.0, signal.SIGTERM, 1)]
+    # Twice: the second one interrupts at once, inside XLA's work; the interpreter's teardown
+    # then crashed (exit -11) until secli exits without it after a signal.
+    moments += [(7.0, signal.SIGINT, 1), (9.0, signal.SIGINT, 2), (11.0, signal.SIGTERM, 1)]
+    for i, (delay, sig, times) in enumerate(moments):
         run_dir = tmp_path / f"run{i}"
         proc = subprocess.Popen(
             [sys.executable, "-m", "secli", "train", str(smoke_pipeline), "--run-dir", str(run_dir)]
@@ -366,10 +368,12 @@ def test_a_signal_at_any_moment_of_the_start_exits_cleanly(
             env=_env(),
         )
         time.sleep(delay)
-        proc.send_signal(sig)
+        for _ in range(times):
+            proc.send_signal(sig)
+            time.sleep(0.3)
         _, err = proc.communicate(timeout=300)
         want = 143 if sig == signal.SIGTERM else 130
-        assert proc.returncode == want, (delay, sig, proc.returncode, err[-3000:])
+        assert proc.returncode == want, (delay, sig, times, proc.returncode, err[-3000:])
         [line] = err.splitlines()
         assert line.startswith("interrupted"), (delay, line)
         assert not (run_dir / ".secli.lock").exists()
