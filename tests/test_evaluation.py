@@ -1,0 +1,120 @@
+"""The evaluation protocol (`secli.core.evaluate.evaluate`) against answers computed here."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from scipy.stats import norm, truncnorm
+
+from secli.core.evaluate import NO_INFORMATION_PER_DIM, EvalSettings, evaluate
+
+SETTINGS = EvalSettings(
+    samples=4096, repeats=5, max_steps=6000, eval_every=200, patience=5, posterior_hidden=(32, 32)
+)
+
+
+class _Walk:
+    """A random walk in the plane: s_{t+1} = s_t + a_t, observed exactly, from s_0 = 0."""
+
+    observation_size = underlying_size = action_size = 2
+    image_shape = None
+
+    class Params(NamedTuple):
+        horizon: int = 4
+
+    def reset(self, key, params):
+        return jnp.zeros(2), jnp.zeros(2)
+
+    def step(self, key, state, action, params):
+        s = state + action
+        return s, s, jnp.float32(0), jnp.bool_(False), {}
+
+    def underlying(self, state):
+        return state
+
+
+def _walk_bounds(tau: float, d: int) -> tuple[float, float]:
+    """For s = u + N(0, τ²·I), u ~ U[-1, 1]^d: the true I(u; s) and the best bound a diagonal-
+    Gaussian posterior can reach (q(u | s) with the moments of the truncated-normal p(u | s)),
+    nats, by quadrature over s per dimension."""
+    s = np.linspace(-1 - 10 * tau, 1 + 10 * tau, 40001)
+    ds = s[1] - s[0]
+    p = 0.5 * (norm.cdf((s + 1) / tau) - norm.cdf((s - 1) / tau))
+    h_s = -np.sum(p * np.log(np.maximum(p, 1e-300))) * ds
+    true = d * (h_s - 0.5 * np.log(2 * np.pi * np.e * tau**2))
+    var = truncnorm.var((-1 - s) / tau, (1 - s) / tau, loc=s, scale=tau)
+    best = d * (np.log(2) - np.sum(p * 0.5 * np.log(2 * np.pi * np.e * var)) * ds)
+    return float(true), float(best)
+
+
+@pytest.mark.slow
+def test_random_walk_known_answer_with_repeats() -> None:
+    """A skill carried over n = 4 steps, σ0 noise each: s_n = u + N(0, n·σ0²).  The estimate
+    sits just under the best diagonal-Gaussian bound (3.287 nats; the true MI is 3.334);
+    the repeats differ (guards one key for every repeat) by about the sampling error of a
+    test split (≈ 0.035 nats: guards repeats sharing their samples), and the standard error is
+    their spread / √repeats (guards a wrong formula).  A rollout of fewer steps, a φ not
+    cancelled or a posterior scored on the wrong skills reads far from 3.29."""
+    horizon, sigma0, phi, d = 4, 0.05, 0.7, 2
+    true, best = _walk_bounds(sigma0 * np.sqrt(horizon), d)
+    r = evaluate(
+        jax.random.PRNGKey(0),
+        _Walk(),
+        _Walk.Params(horizon),
+        lambda obs, z: z[None] * np.exp(-phi) / horizon,  # reaches u after n steps
+        jnp.float32(phi),
+        sigma0,
+        d,
+        SETTINGS,
+    )
+    values = np.array(r.per_repeat)
+    print(f"walk: {r.mi_nats:.3f} ± {r.mi_stderr:.3f} nats; best {best:.3f}, true {true:.3f}")
+    assert best - 0.1 < r.mi_nats < best + 0.03, (r.mi_nats, best)
+    assert r.mi_nats < true
+    assert len(values) == SETTINGS.repeats and len(set(values.tolist())) == SETTINGS.repeats
+    assert r.mi_nats == pytest.approx(values.mean(), abs=1e-6)
+    assert r.mi_stderr == pytest.approx(values.std(ddof=1) / np.sqrt(len(values)), rel=1e-5)
+    # Each repeat's error is mostly its test split's sampling error: per-sample log-likelihood
+    # of a Gaussian fit has variance ≈ d/2, over 20 % of the samples.
+    sampling = np.sqrt(d / 2 / (0.2 * SETTINGS.samples))
+    assert 0.35 * sampling < values.std(ddof=1) < 2.5 * sampling, (values, sampling)
+    assert r.mi_underlying_nats == r.mi_nats  # observation = state: the same fit reused
+
+
+class _Noise(_Walk):
+    """s_n is fresh noise in 16 dimensions: it carries no information about the skill."""
+
+    observation_size = underlying_size = 16
+
+    def reset(self, key, params):
+        return jnp.zeros(16), jnp.zeros(16)
+
+    def step(self, key, state, action, params):
+        s = jax.random.normal(key, (16,))
+        return s, s, jnp.float32(0), jnp.bool_(False), {}
+
+
+def test_the_posterior_is_scored_on_held_out_rows_only() -> None:
+    """Few samples, many irrelevant inputs and a large posterior: the posterior learns its
+    training rows' noise, so scoring them would read well above the no-information value; held
+    out, the estimate stays at it.  Guards scoring on the training (or validation) rows."""
+    d = 2
+    settings = EvalSettings(
+        samples=256, repeats=2, max_steps=2000, eval_every=20, patience=20, posterior_hidden=(256,)
+    )
+    r = evaluate(
+        jax.random.PRNGKey(0),
+        _Noise(),
+        _Noise.Params(1),
+        lambda obs, z: jnp.zeros(z.shape[:-1] + (2,))[None],
+        jnp.float32(0.0),
+        0.1,
+        d,
+        settings,
+    )
+    print(f"noise: {r.per_repeat}")
+    assert max(r.per_repeat) < NO_INFORMATION_PER_DIM * d + 0.1, r
