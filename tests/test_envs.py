@@ -294,3 +294,55 @@ def test_mountain_car_gymnasium_parity() -> None:
     starts = MountainCarState(*jnp.array([s for s, _ in runs], jnp.float32).T)
     obs = np.asarray(jax.vmap(functools.partial(_rollout, env, key=KEY))(starts, actions)[0])
     assert np.max(np.abs(obs - expected)) <= 1e-5
+
+
+def _asymmetric_pendulum(monkeypatch):
+    """gymnax's Pendulum with an asymmetric torque box [-0.5, 1.5] (inside its own clip of
+    ±2), registered with gymnax as `AsymPendulum-v0` for this test."""
+    gymnax = pytest.importorskip("gymnax")
+    from gymnax.environments import spaces
+    from gymnax.environments.classic_control.pendulum import Pendulum
+
+    from secli.envs.gymnax_env import gymnax_class
+
+    class Asym(Pendulum):
+        def action_space(self, params=None):
+            return spaces.Box(low=-0.5, high=1.5, shape=(1,), dtype=jnp.float32)
+
+    real_make = gymnax.make
+    monkeypatch.setattr(gymnax, "registered_envs", [*gymnax.registered_envs, "AsymPendulum-v0"])
+    monkeypatch.setattr(
+        gymnax,
+        "make",
+        lambda name, **kw: (
+            (Asym(), Asym().default_params) if name == "AsymPendulum-v0" else real_make(name, **kw)
+        ),
+    )
+    return gymnax_class("AsymPendulum-v0")()
+
+
+def test_gymnax_actions_map_affinely_onto_an_asymmetric_box(monkeypatch) -> None:
+    """[-1, 1] -> [low, high] = [-0.5, 1.5]: -1 -> -0.5, 0 -> 0.5, 1 -> 1.5, beyond ±1 clipped.
+    Guards a·high (or a·max|bound|) in place of the affine map, which agrees on a symmetric box."""
+    env = _asymmetric_pendulum(monkeypatch)
+    inner, inner_params = env.gymnax_env, env.gymnax_params
+    _, state = env.reset(KEY)
+    key = jax.random.PRNGKey(1)
+    for action, torque in [(-1.0, -0.5), (0.0, 0.5), (1.0, 1.5), (0.5, 1.0), (-3.0, -0.5)]:
+        obs, *_ = env.step(key, state, jnp.array([action]))
+        want, *_ = inner.step_env(key, state.env_state, jnp.array([torque]), inner_params)
+        np.testing.assert_allclose(obs, want, rtol=1e-6, atol=1e-7, err_msg=str(action))
+
+
+def test_gymnax_reset_seed_picks_the_start_state() -> None:
+    """`reset_seed: 3` starts where gymnax's reset with PRNGKey(3) does (not where seed 0 does),
+    whatever key `reset` is given.  Guards an adapter that ignores reset_seed."""
+    pytest.importorskip("gymnax")
+    env = make("gymnax:Pendulum-v1", reset_seed=3)
+    inner, inner_params = env.gymnax_env, env.gymnax_params
+    obs, state = env.reset(jax.random.PRNGKey(11), env.default_params)
+    want, _ = inner.reset_env(jax.random.PRNGKey(3), inner_params)
+    seed_0, _ = inner.reset_env(jax.random.PRNGKey(0), inner_params)
+    np.testing.assert_array_equal(obs, want)
+    assert float(jnp.abs(want - seed_0).max()) > 1e-3
+    np.testing.assert_array_equal(jax.jit(env.reset)(KEY)[0], want)  # params None: defaults

@@ -248,3 +248,39 @@ def test_gae_against_a_hand_computed_example() -> None:
     advantages, targets = learner._gae(None, batch, jnp.zeros((1, 2)))
     np.testing.assert_allclose(advantages[:, 0], [2.12, 1.0, 3.3], rtol=1e-6)
     np.testing.assert_allclose(targets[:, 0], [2.62, 2.0, 4.8], rtol=1e-6)
+
+
+def test_reach_flag_at_the_shipped_action_repeat_is_ten_gymnasium_steps() -> None:
+    """The shipped mountain car (`action_repeat` = 10): each primitive step moves the car as 10
+    Gymnasium steps with that action do, and its reward is theirs summed — ten times the
+    -0.1·a² penalty of the unclipped action — with the +100 in the step whose physics reached
+    the flag, where success is reported.  Guards a penalty (or a dynamics) that ignores
+    action_repeat: at action_repeat = 1 both agree whatever it does."""
+    gym = pytest.importorskip("gymnasium")
+    gym_env = gym.make("MountainCarContinuous-v0").unwrapped
+    gym_env.reset(seed=0)
+    env = make("mountain_car")
+    p, task = env.default_params, TASKS["mountain_car:reach_flag"]
+    assert p.action_repeat == 10
+    _, state = env.reset(jax.random.PRNGKey(0))
+    gym_env.state = np.array([state.position, state.velocity], np.float32)
+    step = jax.jit(lambda s, a: env.step(jax.random.PRNGKey(1), s, a, p)[1])
+    reward_of = jax.jit(lambda a, s: task.step_reward(a, s, jnp.zeros(0), p))
+    for k in range(40):  # energy pumping with actions beyond ±1: reaches the flag
+        action = np.array([1.6 if gym_env.state[1] >= 0 else -1.3], np.float32)
+        gym_reward, reached = 0.0, False
+        for _ in range(p.action_repeat):
+            _, r, terminated, *_ = gym_env.step(action)
+            reached = reached or terminated
+            gym_reward += r - 100.0 * terminated  # Gymnasium pays the +100 at every step there
+        gym_reward += 100.0 * reached
+        state = step(state, jnp.asarray(action))
+        reward, success = reward_of(jnp.asarray(action), state)
+        np.testing.assert_allclose(
+            [state.position, state.velocity], gym_env.state, rtol=0, atol=1e-5, err_msg=str(k)
+        )
+        assert bool(success) == reached, k
+        np.testing.assert_allclose(float(reward), gym_reward, rtol=1e-5, err_msg=str(k))
+        if reached:
+            break
+    assert reached and k > 3  # the flag was reached, after some pumping

@@ -44,6 +44,10 @@ def test_sharded_update_equals_unsharded_with_padding() -> None:
             mode: ("four_rooms_nav_smoke", ["method.policy_hidden=[7]", f"method.posterior={mode}"])
             for mode in ("candidate", "current")
         }
+        # The MLP critics (fitted per coordinate after the sharded targets) and every posterior
+        # weight refitted per candidate (the base posterior replicated into the shards).
+        for name, extra in [("mlp", "method.critic=mlp"), ("full", "method.candidate_fit=full")]:
+            cases[name] = ("four_rooms_nav_smoke", ["method.policy_hidden=[7]", extra])
         # 5 coordinates drawn per update: one padded on 2 devices.
         cases["subset"] = ("four_rooms_nav_smoke", ["method.coordinates_per_update=5"])
         # Keypoint networks on qr_nav, the layered candidates: |π| = 6 + 35 = 41.
@@ -67,7 +71,8 @@ def test_sharded_update_equals_unsharded_with_padding() -> None:
             print(name, "ok")
         """
     )
-    assert out.split() == ["candidate", "ok", "current", "ok", "subset", "ok", "keypoint", "ok"]
+    names = ["candidate", "current", "mlp", "full", "subset", "keypoint"]
+    assert out.split() == [word for name in names for word in (name, "ok")]
 
 
 def test_checkpoints_cross_restore_between_device_counts(tmp_path: Path) -> None:
