@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.stats import norm, truncnorm
 
-from secli.core.evaluate import NO_INFORMATION_PER_DIM, EvalSettings, evaluate
+from secli.core.evaluate import EvalSettings, evaluate
 
 SETTINGS = EvalSettings(
     samples=4096, repeats=5, max_steps=6000, eval_every=200, patience=5, posterior_hidden=(32, 32)
@@ -85,36 +85,42 @@ def test_random_walk_known_answer_with_repeats() -> None:
     assert r.mi_underlying_nats == r.mi_nats  # observation = state: the same fit reused
 
 
-class _Noise(_Walk):
-    """s_n is fresh noise in 16 dimensions: it carries no information about the skill."""
+class _Cluttered(_Walk):
+    """One step: s_1 = [a, ε] with ε fresh noise in 60 dimensions that carries nothing."""
 
-    observation_size = underlying_size = 16
+    observation_size = underlying_size = 62
 
     def reset(self, key, params):
-        return jnp.zeros(16), jnp.zeros(16)
+        return jnp.zeros(62), jnp.zeros(62)
 
     def step(self, key, state, action, params):
-        s = jax.random.normal(key, (16,))
+        s = jnp.concatenate([action, jax.random.normal(key, (60,))])
         return s, s, jnp.float32(0), jnp.bool_(False), {}
 
 
+@pytest.mark.slow
 def test_the_posterior_is_scored_on_held_out_rows_only() -> None:
-    """Few samples, many irrelevant inputs and a large posterior: the posterior learns its
-    training rows' noise, so scoring them would read well above the no-information value; held
-    out, the estimate stays at it.  Guards scoring on the training (or validation) rows."""
-    d = 2
+    """512 samples of u + N(0, 0.3²) among 60 noise inputs, a large posterior: it learns its
+    training rows' noise before its validation loss stops improving.  Measured on these seeds:
+    0.36-0.42 nats on the held-out rows, 0.96-1.57 on its own training rows (the best
+    diagonal-Gaussian bound is 1.36).  Guards scoring on the training rows."""
     settings = EvalSettings(
-        samples=256, repeats=2, max_steps=2000, eval_every=20, patience=20, posterior_hidden=(256,)
+        samples=512,
+        repeats=2,
+        max_steps=4000,
+        eval_every=20,
+        patience=20,
+        posterior_hidden=(256, 256),
     )
     r = evaluate(
         jax.random.PRNGKey(0),
-        _Noise(),
-        _Noise.Params(1),
-        lambda obs, z: jnp.zeros(z.shape[:-1] + (2,))[None],
+        _Cluttered(),
+        _Cluttered.Params(1),
+        lambda obs, z: z[None],  # φ = 0: the action mean is u
         jnp.float32(0.0),
-        0.1,
-        d,
+        0.3,
+        2,
         settings,
     )
-    print(f"noise: {r.per_repeat}")
-    assert max(r.per_repeat) < NO_INFORMATION_PER_DIM * d + 0.1, r
+    print(f"cluttered: {r.per_repeat}")
+    assert 0.1 < r.mi_nats < 0.7, r.per_repeat
