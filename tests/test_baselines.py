@@ -156,3 +156,43 @@ def test_rig_encoder_carries_the_agents_cell(net: str) -> None:
     trained_r2, untrained_r2 = probe_r2(params), probe_r2(untrained)
     print(f"linear probe R² of the agent's cell: {trained_r2:.2f} (untrained {untrained_r2:.2f})")
     assert trained_r2 >= 0.15 and trained_r2 > untrained_r2 + 0.05
+
+
+@pytest.mark.slow
+def test_rig_raises_its_latent_goal_objective() -> None:
+    """300 PPO updates on qr_nav with a tiny VAE: RIG's objective, computed here from the
+    encoder's means (E[log N(Φ⁻¹((u+1)/2); μ_enc(s_n), σ_g²) − log N(Φ⁻¹((u+1)/2); 0, 1)] over
+    2048 fixed skills), rises by more than 15 nats (measured −211 → −182).  Guards a reward with
+    its sign flipped (PPO would then push the goals away) or read from the wrong state."""
+    from scipy.stats import norm
+
+    from secli.core.skillset import rollout, sample_noise
+
+    cfg = load_pipeline(RIG, [*TINY_VAE, *SMALL[:2]])
+    env, hp = cfg.env.make(), cfg.method
+    algo = make_algorithm(env, env.default_params, hp)
+    state = jax.jit(algo.init)(jax.random.PRNGKey(0))
+    horizon = int(env.default_params.horizon)
+    noise = sample_noise(jax.random.PRNGKey(5), 2048, hp.skill_dim, horizon, env.action_size)
+    goal = norm.ppf(np.clip((np.asarray(noise.u, np.float64) + 1) / 2, 1e-6, 1 - 1e-6))
+
+    @jax.jit
+    def encoded(state):  # μ_enc(s_n) [2048, d] of the policy's rollouts
+        phi, pi = algo.greedy(state)
+        z = jnp.exp(phi) * noise.u
+        policy = lambda o: algo.policy_mean(pi, state.norm, o, z[None])  # noqa: E731
+        obs, _ = rollout(env, env.default_params, policy, noise, hp.sigma0, 1)
+        return algo.vae.encode(state.extra[0], obs[0])[0]
+
+    def objective(state) -> float:
+        mean = np.asarray(encoded(state), np.float64)
+        log_q, log_p = norm.logpdf(goal, mean, hp.goal_std), norm.logpdf(goal)
+        return float(np.mean(np.sum(log_q - log_p, -1)))
+
+    before = objective(state)
+    step = jax.jit(algo.update)
+    for i in range(300):
+        state, _ = step(state, jax.random.PRNGKey(i))
+    after = objective(state)
+    print(f"RIG objective {before:.1f} -> {after:.1f} nats")
+    assert after > before + 15.0, (before, after)
