@@ -9,7 +9,6 @@ import yaml
 
 from secli.config import (
     METHODS,
-    STAGES,
     EvalConfig,
     PipelineConfig,
     SkillsetEmpowermentConfig,
@@ -53,8 +52,25 @@ def test_minimal_pipeline_gets_every_default(write) -> None:
     assert cfg.method == SkillsetEmpowermentConfig()
     assert cfg.train == TrainConfig() and cfg.eval == EvalConfig()
     assert cfg.stages == ("train", "eval")
-    assert set(cfg.stages) <= set(STAGES)
     assert isinstance(cfg.method, METHODS["skillset_empowerment"])
+    # The defaults themselves, written out (the comparisons above hold whatever they are): the
+    # paper's mechanism (eq. 16 with a refitted head, antithetic σ_p and σ_φ) and the protocol.
+    m = cfg.method
+    assert (m.posterior, m.candidate_fit, m.critic, m.coordinates_per_update) == (
+        "candidate",
+        "head",
+        "linear",
+        0,
+    )
+    assert (m.skill_dim, m.batch, m.perturb_std, m.phi_perturb_std, m.phi_init) == (
+        2,
+        64,
+        0.05,
+        0.1,
+        0.0,
+    )
+    assert (m.actor_lr_decay, m.actor_lr_floor, m.sigma0) == ("updates", 0.1, 0.1)
+    assert (cfg.eval.samples, cfg.eval.repeats) == (8192, 5)
     # The resolved dump names every key, env params included.
     data = config_to_dict(cfg)
     assert set(data) == {f for f in PipelineConfig.__dataclass_fields__}
@@ -107,8 +123,14 @@ def test_set_switches_env_id(write) -> None:
 
 
 def test_set_switches_method_id(write) -> None:
-    cfg = load_pipeline(EXAMPLE, ["method.id=skillset_empowerment", "method.skill_dim=4"])
+    """--set method.id to another method: its dataclass, its defaults for the keys the file
+    sets for the old method only, and the --set keys validated for the new one."""
+    cfg = load_pipeline(EXAMPLE, ["method.id=vic", "method.skill_dim=4"])
+    assert isinstance(cfg.method, METHODS["vic"]) and cfg.method.id == "vic"
     assert cfg.method.skill_dim == 4
+    assert not hasattr(cfg.method, "perturb_std")  # Skillset Empowerment's keys are dropped
+    with pytest.raises(UserError, match=r"method\.perturb_std: unknown key"):
+        load_pipeline(EXAMPLE, ["method.id=vic", "method.perturb_std=0.1"])
 
 
 def test_config_from_dict_leaves_its_input_alone() -> None:
@@ -141,6 +163,9 @@ ERRORS = [
     (MINIMAL, ["method.policy_hidden=32"], "method.policy_hidden", "expected a list of int"),
     (MINIMAL, ["method.posterior=cand"], "method.posterior", "candidate, current"),
     (MINIMAL, ["method.phi_init=-2"], "method.phi_init", "= (-2.0, 2.0), got -2.0"),
+    (MINIMAL, ["method.actor_lr_floor=0"], "method.actor_lr_floor", "> 0 and <= 1, got 0.0"),
+    (MINIMAL, ["method.actor_lr_floor=1.5"], "method.actor_lr_floor", "<= 1, got 1.5"),
+    (MINIMAL, ["env.id=qr_nav", "env.qr_density=1.2"], "env.qr_density", "<= 1, got 1.2"),
     (MINIMAL, ["env.id=four_rooms_pnp", "env.object_start=[0, 5.5]"], "env.object_start", "[-5"),
     (MINIMAL, ["env.id=qr_nav", "env.agent_start=[0, 11]"], "env.agent_start", "[0, 10]"),
     (MINIMAL, ["env.id=qr_pnp", "env.size=8", "env.object_start=[7, 0]"], "env.object_start", "6"),
@@ -162,6 +187,8 @@ ERRORS = [
     # train.devices and seed
     (MINIMAL, ["train.devices=0"], "train.devices", ">= 1, got 0"),
     (MINIMAL, ["train.devices=all"], "train.devices", "matching auto, got 'all'"),
+    (MINIMAL, ["train.devices=1.5"], "train.devices", "got float 1.5"),
+    (MINIMAL + "train: {devices: 1.5}\n", [], "train.devices", "got float 1.5"),
     (MINIMAL, ["seed=-1"], "seed", ">= 0 and < 4294967296, got -1"),
     (MINIMAL, [f"seed={2**32}"], "seed", f"got {2**32}"),
     # the cross-section rules (one section's value needs another's)
