@@ -15,7 +15,7 @@ from secli.config import load_pipeline
 from secli.core import posterior as post
 from secli.core.evaluate import NO_INFORMATION_PER_DIM, EvalSettings, evaluate, held_out_mi
 from secli.core.nets import MLPSpec, coordinates, init_mlp, mlp_apply, mlp_apply_perturbed
-from secli.core.skillset import rollout, sample_noise
+from secli.core.skillset import fit_normalizer, rollout, sample_noise
 
 FAST_EVAL = EvalSettings(samples=4096, repeats=1, max_steps=6000, eval_every=200, patience=5)
 
@@ -376,3 +376,35 @@ def test_no_information_reads_minus_0_18_per_dimension():
     got = float(held_out_mi(k_f, s_n, u, FAST_EVAL))
     floor = NO_INFORMATION_PER_DIM * d
     assert floor - 0.05 <= got <= floor + 0.05, (got, floor)
+
+
+def test_phi_init_is_the_initial_phi(smoke_pipeline):
+    """`phi_init` = 0.7: the initial state's greedy φ (f_μ's output bias through the squash) is
+    0.7, and the first update's metric reads it.  Guards an init that ignores phi_init (the
+    default 0 hides it)."""
+    _, _, algo = _algo(smoke_pipeline, "method.phi_init=0.7")
+    state = jax.jit(algo.init)(jax.random.PRNGKey(0))
+    assert float(algo.phi(state)) == pytest.approx(0.7, abs=1e-5)
+    _, metrics = jax.jit(algo.update)(state, jax.random.PRNGKey(1))
+    assert float(metrics["phi"]) == pytest.approx(0.7, abs=1e-5)
+    assert float(metrics["h_z"]) == pytest.approx(2 * (0.7 + np.log(2.0)), abs=1e-4)
+
+
+class _Walk(_Echo):
+    """s_{t+1} = s_t + a_t over 4 steps: after unit-Gaussian actions s_4 ~ N(0, 4·I)."""
+
+    class Params(NamedTuple):
+        horizon: int = 4
+
+    def step(self, key, state, action, params):
+        s = state + action
+        return s, s, jnp.float32(0), jnp.bool_(False), {}
+
+
+def test_fit_normalizer_is_the_spread_of_random_action_rollouts():
+    """The normaliser is the mean / std of s_n over unit-Gaussian random-action rollouts of the
+    full horizon: here N(0, 4), so mean 0 and std 2 per dimension.  Guards the action noise
+    (σ0 in place of 1), the horizon (1 step) or the statistics themselves."""
+    norm = fit_normalizer(jax.random.PRNGKey(0), _Walk(), _Walk.Params(), 8192)
+    np.testing.assert_allclose(norm.mean, 0.0, atol=0.1)
+    np.testing.assert_allclose(norm.std, 2.0, rtol=0.03)

@@ -346,3 +346,23 @@ def test_gymnax_reset_seed_picks_the_start_state() -> None:
     np.testing.assert_array_equal(obs, want)
     assert float(jnp.abs(want - seed_0).max()) > 1e-3
     np.testing.assert_array_equal(jax.jit(env.reset)(KEY)[0], want)  # params None: defaults
+
+
+@pytest.mark.parametrize("density", [0.2, 0.8])
+def test_qr_density_is_the_fraction_of_coloured_cells(density: float) -> None:
+    """`qr_density`: each background cell is coloured with that probability (one colour per
+    step, components in [0.7, 1]); the rest are white.  Guards a density that is ignored."""
+    env = make("qr_nav", qr_density=density)
+    backgrounds = jax.vmap(env.background)(jax.random.split(KEY, 400))  # [400, 12, 12, 3]
+    coloured = np.asarray(jnp.any(backgrounds < 1.0, -1))
+    assert abs(coloured.mean() - density) < 0.02, coloured.mean()
+    colours = np.asarray(backgrounds)[coloured]
+    assert colours.min() >= 0.7 and colours.max() <= 1.0
+    # one colour per step: every coloured cell of a background equals its first
+    first = np.asarray(backgrounds).reshape(400, -1, 3)[
+        np.arange(400), coloured.reshape(400, -1).argmax(1)
+    ]
+    np.testing.assert_array_equal(
+        np.where(coloured[..., None], backgrounds, 0.0),
+        np.where(coloured[..., None], first[:, None, None], 0.0),
+    )
