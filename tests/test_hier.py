@@ -284,3 +284,25 @@ def test_reach_flag_at_the_shipped_action_repeat_is_ten_gymnasium_steps() -> Non
         if reached:
             break
     assert reached and k > 3  # the flag was reached, after some pumping
+
+
+def test_the_untrained_agent_gets_the_update_0_skillset(run_dir: Path, monkeypatch) -> None:
+    """`trained` chooses skills of the latest checkpoint, `untrained` of update 0, and the two
+    skillsets differ.  Guards an untrained baseline that runs the trained skillset (the
+    comparison would then measure nothing); stops before any agent trains."""
+    from secli.run import hier_policy
+
+    seen, real = [], hier_policy._skill_env
+
+    def spy(sk, task, skills_per_episode):
+        seen.append(sk)
+        if len(seen) == 2:
+            raise KeyboardInterrupt  # both skill agents' environments are built: stop here
+        return real(sk, task, skills_per_episode)
+
+    monkeypatch.setattr(hier_policy, "_skill_env", spy)
+    with pytest.raises(KeyboardInterrupt):
+        hier_policy.hier_policy_run(run_dir, iterations=1)
+    trained, untrained = seen
+    assert (trained.update, untrained.update) == (20, 0)
+    assert float(jnp.abs(trained.pi - untrained.pi).max()) > 1e-4
