@@ -129,7 +129,34 @@ _CASES = {
     "rendered-full": [*RENDERED, "method.candidate_fit=full"],
     "layered-head": LAYERED,
     "layered-full": [*LAYERED, "method.candidate_fit=full"],
+    # MLP critics fitted to convergence in one update: their chord is the targets' half-difference.
+    "rendered-mlp": [
+        *RENDERED,
+        "method.critic=mlp",
+        "method.critic_steps=300",
+        "method.critic_lr=0.03",
+    ],
 }
+
+
+def _slopes(algo: SkillsetEmpowerment, state: SEState) -> tuple[np.ndarray, float]:
+    """The critics' slopes in nats per unit of π_i and of φ, from the critics' definitions: b of
+    a linear critic, the chord (Q(+1) - Q(-1))/2 of an MLP critic, over σ_p or σ_φ."""
+    hp = algo.hp
+
+    def slope(critic) -> np.ndarray:
+        if hp.critic == "linear":
+            return np.asarray(critic.params[:, 1])
+
+        def chord(w):
+            q = mlp_apply(algo.critic_spec, w, jnp.array([[1.0], [-1.0]]))[:, 0]
+            return 0.5 * (q[0] - q[1])
+
+        return np.asarray(jax.vmap(chord)(critic.params))
+
+    return slope(state.critic) / hp.perturb_std, float(
+        slope(state.critic_phi)[0]
+    ) / hp.phi_perturb_std
 
 
 @pytest.fixture(scope="module")
@@ -196,9 +223,9 @@ def reference_gradient(runs):
     return grad, grad_phi
 
 
-@pytest.mark.parametrize("critic", ["linear", "mlp"])
+@pytest.mark.parametrize("case", ["rendered-head", "rendered-mlp"])
 def test_critic_slopes_match_a_finite_difference_of_the_mi(
-    runs, smoke_pipeline, reference_gradient, critic: str
+    runs, reference_gradient, case: str
 ) -> None:
     """The π critics' slopes dQ_i/dπ_i (b_i/σ_p, or an MLP critic's chord) and the φ critic's
     agree with the reference gradient in direction and size: correlation ≥ 0.9 and relative
@@ -206,34 +233,12 @@ def test_critic_slopes_match_a_finite_difference_of_the_mi(
     35 % (measured 18 %).  A random-sign, zero, stale or sign-flipped critic fails, and so does
     a swapped φ pair (the φ actor would descend the MI)."""
     grad, grad_phi = reference_gradient
-    if critic == "linear":
-        run = runs("rendered-head")
-        critic_pi, critic_phi = run.first.critic, run.first.critic_phi
-        slope = np.asarray(critic_pi.params[:, 1])
-        slope_phi = float(critic_phi.params[0, 1])
-    else:  # fitted to convergence in one update, so its chord is the targets' half-difference
-        run = _run(
-            smoke_pipeline,
-            "method.critic=mlp",
-            "method.critic_steps=300",
-            "method.critic_lr=0.03",
-            "method.batch=1024",
-        )
-        algo = run.algo
-
-        def chord(w):  # (Q(+1) - Q(-1)) / 2 of one critic, from its network definition
-            q = mlp_apply(algo.critic_spec, w, jnp.array([[1.0], [-1.0]]))[:, 0]
-            return 0.5 * (q[0] - q[1])
-
-        slope = np.asarray(jax.vmap(chord)(run.first.critic.params))
-        slope_phi = float(chord(run.first.critic_phi.params[0]))
-    hp = run.algo.hp
-    slope, slope_phi = slope / hp.perturb_std, slope_phi / hp.phi_perturb_std
+    run = runs(case)
+    slope, slope_phi = _slopes(run.algo, run.first)
     corr = float(np.corrcoef(grad, slope)[0, 1])
     rel = float(np.linalg.norm(slope - grad) / np.linalg.norm(grad))
     print(
-        f"{critic}: corr {corr:.3f}, rel. error {rel:.3f};"
-        f" φ slope {slope_phi:.3f} vs {grad_phi:.3f}"
+        f"{case}: corr {corr:.3f}, rel. error {rel:.3f}; φ slope {slope_phi:.3f} vs {grad_phi:.3f}"
     )
     assert corr >= 0.9 and rel <= 0.4, (corr, rel)
     assert grad_phi > 0.5  # a wider skill cube is more informative here: the sign is clear
@@ -250,7 +255,7 @@ def _adam(grads: list[np.ndarray], lr: float, b1=0.9, b2=0.999, eps=1e-8) -> lis
     return steps
 
 
-@pytest.mark.parametrize("case", ["rendered-head", "layered-head"])
+@pytest.mark.parametrize("case", ["rendered-head", "rendered-mlp", "layered-head"])
 def test_each_actor_steps_up_its_critic_as_adam_says(runs, case: str) -> None:
     """Two updates: Δλ and Δμ are Adam's steps (written here) on J_λᵀ·(b/σ_p) and
     (∂φ/∂μ)·(b_φ/σ_φ), with b this update's fitted critics read from the state and the Jacobians
@@ -265,8 +270,8 @@ def test_each_actor_steps_up_its_critic_as_adam_says(runs, case: str) -> None:
         phi = phi_of(old.mu)
         pi_of = lambda lam: _greedy(algo, old, lam=lam, phi=phi)[1]  # noqa: B023, E731
         jac = np.asarray(jax.jacobian(pi_of)(old.lam))  # [|π|, |λ|]
-        grads_lam.append(jac.T @ (np.asarray(new.critic.params[:, 1]) / hp.perturb_std))
-        slope_phi = float(new.critic_phi.params[0, 1]) / hp.phi_perturb_std
+        slope, slope_phi = _slopes(algo, new)
+        grads_lam.append(jac.T @ slope)
         grads_mu.append(np.asarray(jax.grad(phi_of)(old.mu)) * slope_phi)
     for got, grads, lr in (
         ([s.lam for s in states], grads_lam, hp.actor_lr),
