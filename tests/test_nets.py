@@ -10,7 +10,13 @@ import pytest
 from secli.algos.skillset_empowerment import SkillsetEmpowerment
 from secli.config import load_pipeline
 from secli.core import posterior as post
-from secli.core.evaluate import EvalSettings, evaluate, held_out_mi, posterior_image
+from secli.core.evaluate import (
+    NO_INFORMATION_PER_DIM,
+    EvalSettings,
+    evaluate,
+    held_out_mi,
+    posterior_image,
+)
 from secli.core.nets import (
     image_stats,
     keypoint_spec,
@@ -122,8 +128,8 @@ def test_layered_candidates_equal_rendered_candidates(smoke_pipeline, env_id: st
 @pytest.mark.slow
 def test_image_posterior_reads_a_skill_written_into_an_image() -> None:
     """Known answer on images: a black square whose cell encodes z, on a fresh QR background
-    each sample.  The keypoint posterior on the image reads within 0.15 nats of an MLP
-    posterior on the cell itself."""
+    each sample.  An MLP posterior on the cell reads within 0.1 nats of the analytic value, and
+    the keypoint posterior on the image within 0.15 nats of it."""
     env = make("qr_nav")
     n = 8192
     k_u, k_bg, k_fit = jax.random.split(jax.random.PRNGKey(0), 3)
@@ -138,7 +144,11 @@ def test_image_posterior_reads_a_skill_written_into_an_image() -> None:
     on_cells = float(held_out_mi(k_fit, cells.astype(jnp.float32), u, settings))
     keypoint = settings._replace(image=posterior_image(env))
     on_images = float(held_out_mi(k_fit, images, u, keypoint))
-    assert on_cells > 3.0, on_cells  # log 121 - 0.35 ≈ 4.4 at most
+    # 121 equally likely cells, u uniform within its cell: I = log 121, less the diagonal
+    # Gaussian's loss on a uniform, ½·log(2πe/12) per dimension: 2·log 11 − 0.353 = 4.443.
+    want = 2 * np.log(11.0) + 2 * NO_INFORMATION_PER_DIM
+    print(f"cells {on_cells:.3f}, images {on_images:.3f}, analytic {want:.3f} nats")
+    assert abs(on_cells - want) < 0.1, (on_cells, want)
     assert abs(on_images - on_cells) < 0.15, (on_images, on_cells)
 
 
