@@ -30,7 +30,35 @@ def _run_on_two_devices(code: str) -> str:
     return result.stdout
 
 
-def test_sharded_update_equals_unsharded_with_padding() -> None:
+_CASES = {
+    "padding": """
+        cases = {  # |π| odd in each: one padded coordinate
+            mode: ("four_rooms_nav_smoke", ["method.policy_hidden=[7]", f"method.posterior={mode}"])
+            for mode in ("candidate", "current")
+        }
+        # 5 coordinates drawn per update: one padded on 2 devices.
+        cases["subset"] = ("four_rooms_nav_smoke", ["method.coordinates_per_update=5"])
+        # Keypoint networks on qr_nav, the layered candidates: |π| = 6 + 35 = 41.
+        cases["keypoint"] = ("qr_nav", ["method.policy_hidden=[3]", "method.posterior_hidden=[4]",
+                                        "method.batch=8", "method.warm_start_samples=256"])
+        """,
+    # The MLP critics (fitted per coordinate after the sharded targets) and every posterior
+    # weight refitted per candidate (the base posterior replicated into the shards).
+    "variants": """
+        cases = {
+            name: ("four_rooms_nav_smoke", ["method.policy_hidden=[7]", extra])
+            for name, extra in [("mlp", "method.critic=mlp"), ("full", "method.candidate_fit=full")]
+        }
+        """,
+}
+_NAMES = {
+    "padding": ["candidate", "current", "subset", "keypoint"],
+    "variants": ["mlp", "full"],
+}
+
+
+@pytest.mark.parametrize("group", sorted(_CASES))
+def test_sharded_update_equals_unsharded_with_padding(group: str) -> None:
     out = _run_on_two_devices(
         """
         import jax, numpy as np
@@ -40,19 +68,9 @@ def test_sharded_update_equals_unsharded_with_padding() -> None:
 
         assert len(jax.devices()) == 2
         mesh = jax.make_mesh((2,), ("p",))
-        cases = {  # |π| odd in each: one padded coordinate
-            mode: ("four_rooms_nav_smoke", ["method.policy_hidden=[7]", f"method.posterior={mode}"])
-            for mode in ("candidate", "current")
-        }
-        # The MLP critics (fitted per coordinate after the sharded targets) and every posterior
-        # weight refitted per candidate (the base posterior replicated into the shards).
-        for name, extra in [("mlp", "method.critic=mlp"), ("full", "method.candidate_fit=full")]:
-            cases[name] = ("four_rooms_nav_smoke", ["method.policy_hidden=[7]", extra])
-        # 5 coordinates drawn per update: one padded on 2 devices.
-        cases["subset"] = ("four_rooms_nav_smoke", ["method.coordinates_per_update=5"])
-        # Keypoint networks on qr_nav, the layered candidates: |π| = 6 + 35 = 41.
-        cases["keypoint"] = ("qr_nav", ["method.policy_hidden=[3]", "method.posterior_hidden=[4]",
-                                        "method.batch=8", "method.warm_start_samples=256"])
+        """
+        + _CASES[group]
+        + """
         for name, (pipeline, overrides) in cases.items():
             cfg = load_pipeline(f"pipelines/{pipeline}.yaml", overrides)
             env = cfg.env.make()
@@ -71,8 +89,7 @@ def test_sharded_update_equals_unsharded_with_padding() -> None:
             print(name, "ok")
         """
     )
-    names = ["candidate", "current", "mlp", "full", "subset", "keypoint"]
-    assert out.split() == [word for name in names for word in (name, "ok")]
+    assert out.split() == [word for name in _NAMES[group] for word in (name, "ok")]
 
 
 def test_checkpoints_cross_restore_between_device_counts(tmp_path: Path) -> None:
