@@ -122,9 +122,10 @@ def test_policy_skill_gain_scales_only_the_condition_rows() -> None:
 @pytest.mark.parametrize("net", ["keypoint", "mlp"])
 def test_rig_encoder_carries_the_agents_cell(net: str) -> None:
     """A linear probe from the VAE's latent means to the agent's cell, on held-out reachable
-    observations: R² ≥ 0.15 and clearly above the untrained encoder's (the MLP encoder measured
-    0.19 against 0.10 here; 0.46 with the shipped VAE sizes); an encoder that ignores its input
-    reads 0.  `keypoint`: the shipped encoder, the posteriors' keypoint network."""
+    observations: R² ≥ 0.95 for the keypoint encoder (the shipped one, the posteriors' keypoint
+    network; measured 0.99 against 0.90 untrained), ≥ 0.15 for the MLP encoder (measured 0.19
+    against 0.10; 0.46 with the shipped VAE sizes), and clearly above the untrained encoder's;
+    an encoder that ignores its input reads 0."""
     overrides = ["method.vae_samples=2048", "method.vae_steps=800", f"method.net={net}"]
     cfg = load_pipeline(RIG, overrides)
     env = cfg.env.make()
@@ -155,7 +156,8 @@ def test_rig_encoder_carries_the_agents_cell(net: str) -> None:
     untrained = algo.vae.init(jax.random.PRNGKey(2))
     trained_r2, untrained_r2 = probe_r2(params), probe_r2(untrained)
     print(f"linear probe R² of the agent's cell: {trained_r2:.2f} (untrained {untrained_r2:.2f})")
-    assert trained_r2 >= 0.15 and trained_r2 > untrained_r2 + 0.05
+    assert trained_r2 >= {"keypoint": 0.95, "mlp": 0.15}[net]
+    assert trained_r2 > untrained_r2 + 0.05
 
 
 @pytest.mark.slow
