@@ -30,16 +30,8 @@ def _run_on_two_devices(code: str) -> str:
     return result.stdout
 
 
-def test_sharded_update_equals_unsharded_with_padding() -> None:
-    out = _run_on_two_devices(
-        """
-        import jax, numpy as np
-        from jax.sharding import NamedSharding, PartitionSpec
-        from secli.algos.skillset_empowerment import SkillsetEmpowerment
-        from secli.config import load_pipeline
-
-        assert len(jax.devices()) == 2
-        mesh = jax.make_mesh((2,), ("p",))
+_CASES = {
+    "padding": """
         cases = {  # |π| odd in each: one padded coordinate
             mode: ("four_rooms_nav_smoke", ["method.policy_hidden=[7]", f"method.posterior={mode}"])
             for mode in ("candidate", "current")
@@ -49,6 +41,36 @@ def test_sharded_update_equals_unsharded_with_padding() -> None:
         # Keypoint networks on qr_nav, the layered candidates: |π| = 6 + 35 = 41.
         cases["keypoint"] = ("qr_nav", ["method.policy_hidden=[3]", "method.posterior_hidden=[4]",
                                         "method.batch=8", "method.warm_start_samples=256"])
+        """,
+    # The MLP critics (fitted per coordinate after the sharded targets) and every posterior
+    # weight refitted per candidate (the base posterior replicated into the shards).
+    "variants": """
+        cases = {
+            name: ("four_rooms_nav_smoke", ["method.policy_hidden=[7]", extra])
+            for name, extra in [("mlp", "method.critic=mlp"), ("full", "method.candidate_fit=full")]
+        }
+        """,
+}
+_NAMES = {
+    "padding": ["candidate", "current", "subset", "keypoint"],
+    "variants": ["mlp", "full"],
+}
+
+
+@pytest.mark.parametrize("group", sorted(_CASES))
+def test_sharded_update_equals_unsharded_with_padding(group: str) -> None:
+    out = _run_on_two_devices(
+        """
+        import jax, numpy as np
+        from jax.sharding import NamedSharding, PartitionSpec
+        from secli.algos.skillset_empowerment import SkillsetEmpowerment
+        from secli.config import load_pipeline
+
+        assert len(jax.devices()) == 2
+        mesh = jax.make_mesh((2,), ("p",))
+        """
+        + _CASES[group]
+        + """
         for name, (pipeline, overrides) in cases.items():
             cfg = load_pipeline(f"pipelines/{pipeline}.yaml", overrides)
             env = cfg.env.make()
@@ -67,7 +89,7 @@ def test_sharded_update_equals_unsharded_with_padding() -> None:
             print(name, "ok")
         """
     )
-    assert out.split() == ["candidate", "ok", "current", "ok", "subset", "ok", "keypoint", "ok"]
+    assert out.split() == [word for name in _NAMES[group] for word in (name, "ok")]
 
 
 def test_checkpoints_cross_restore_between_device_counts(tmp_path: Path) -> None:
