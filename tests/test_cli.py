@@ -310,7 +310,8 @@ def test_report_reads_the_seed_layout_and_prints_json(runner, tmp_path: Path) ->
         result = runner.invoke(app, args)
         assert result.exit_code == 0, result.output
         [group] = json.loads(result.stdout)
-        assert (group["method"], group["runs"], group["mean"]) == ("vic", 2, 5.5)
+        assert (group["method"], group["runs"], group["values"]) == ("vic", 2, [5.0, 6.0])
+        assert abs(group["iqm"] - 5.5) < 1e-9
         assert json.loads(out.read_text()) == [group]
         assert "| four_rooms_nav |" in Path(f"{out}.md").read_text()
 
