@@ -59,3 +59,12 @@ def reference(tmp_path_factory: pytest.TempPathFactory, smoke_cli: Callable[...,
     result = smoke_cli(run_dir)
     assert result.exit_code == 0, result.output
     return run_dir
+
+
+@pytest.fixture(scope="session")
+def smoke_run(tmp_path_factory: pytest.TempPathFactory, smoke_cli: Callable[..., Result]):
+    """(run dir, output) of `secli run` of the smoke pipeline: trained to 20, then evaluated."""
+    run_dir = tmp_path_factory.mktemp("smoke-run") / "run"
+    result = smoke_cli(run_dir, command="run")
+    assert result.exit_code == 0, result.output
+    return run_dir, result.output

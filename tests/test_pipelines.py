@@ -1,8 +1,10 @@
-"""Every shipped pipeline validates, and one update of its algorithm runs on its domain."""
+"""Every shipped pipeline validates, one update of its algorithm runs on its domain, and the smoke
+pipeline runs end to end."""
 
 from __future__ import annotations
 
 import importlib.util
+import json
 from pathlib import Path
 
 import jax
@@ -11,6 +13,7 @@ import pytest
 
 from secli.algos import make_algorithm
 from secli.algos.skillset_empowerment import SkillsetEmpowerment
+from secli.cli import app
 from secli.config import load_pipeline
 
 PIPELINES = sorted((Path(__file__).parents[1] / "pipelines").glob("*.yaml"))
@@ -25,7 +28,6 @@ TINY = [
 ]
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize(
     "path",
     [pytest.param(p, marks=NEEDS_BRAX) if p.stem.startswith("ant") else p for p in PIPELINES],
@@ -88,3 +90,25 @@ VIC_PIPELINES = [PIPELINES[0].parent / f"vic_{d}_quick.yaml" for d in ("four_roo
 @pytest.mark.parametrize("path", VIC_PIPELINES, ids=lambda p: p.stem)
 def test_one_vic_update_runs(path):
     _assert_one_update_runs(load_pipeline(path, ["method.batch=4", "method.normalizer_samples=64"]))
+
+
+def _records(path: Path) -> list[dict]:
+    """The JSON lines of `path`, wall-clock fields dropped."""
+    clock = ("wall_s", "updates_per_s", "time")
+    rows = [json.loads(line) for line in path.read_text().splitlines()]
+    return [{k: v for k, v in r.items() if k not in clock} for r in rows]
+
+
+def test_smoke_pipeline_runs_end_to_end(runner, smoke_run, reference: Path) -> None:
+    """`secli run` trains as `secli train` does (the same metrics, update for update) and then
+    evaluates the final checkpoint; `secli eval` of it again gives the same record (the
+    evaluation compiled once serves both, and repeats its result exactly)."""
+    run_dir, output = smoke_run
+    assert "trained to update 20/20" in output and "skillset size" in output
+    assert _records(run_dir / "metrics.jsonl") == _records(reference / "metrics.jsonl")
+    [record] = _records(run_dir / "eval.jsonl")
+    assert record["update"] == 20 and np.isfinite(record["mi_nats"])
+    result = runner.invoke(app, ["eval", str(run_dir), "--json"])
+    assert result.exit_code == 0, result.output
+    again = json.loads(result.stdout)
+    assert {k: again[k] for k in record} == record

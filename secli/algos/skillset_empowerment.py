@@ -75,15 +75,26 @@ from secli.core.skillset import (
 )
 
 
-def _actor_rate(rate: float, hp: Any) -> Any:
+def _actor_rate(rate: float, hp: Any, decay_steps: Any = None) -> Any:
     """An actor's Adam rate: constant, or cosine-decayed to `actor_lr_floor`·rate over
-    `actor_lr_decay` updates (the optimiser then carries a step count in its state).  `hp` is
-    `PipelineConfig.run_method`: the decay length is a count."""
+    `actor_lr_decay` updates (the optimiser then carries a step count in its state) — or over
+    `decay_steps` (a traced float scalar) where given.  `hp` is `PipelineConfig.run_method`: the
+    decay length is a count."""
     if isinstance(hp.actor_lr_decay, str):
         raise TypeError("actor_lr_decay 'updates' is unresolved: pass PipelineConfig.run_method")
     if hp.actor_lr_decay == 0:
         return rate
-    return optax.cosine_decay_schedule(rate, hp.actor_lr_decay, alpha=hp.actor_lr_floor)
+    length = float(hp.actor_lr_decay) if decay_steps is None else decay_steps
+    floor = hp.actor_lr_floor
+
+    def schedule(count: jax.Array) -> jax.Array:
+        # optax.cosine_decay_schedule's, with a length that may be traced: `count * (π · 1/T)`
+        # is what XLA makes of its `π·count / T` for a constant T, so both give the same bits.
+        count = jnp.minimum(count, length)
+        cosine = 0.5 * (1 + jnp.cos(count * (jnp.pi * (1 / length))))
+        return rate * ((1 - floor) * cosine + floor)
+
+    return schedule
 
 
 class Critic(NamedTuple):
@@ -314,9 +325,18 @@ class SkillsetEmpowerment:
         return jax.vmap(chord)(critic.params)
 
     # ----------------------------------------------------------------------------------- update
-    def update(self, state: SEState, key: jax.Array) -> tuple[SEState, dict[str, jax.Array]]:
-        """One Skillset Empowerment update (jit it).  Returns the new state and scalar metrics."""
+    def update(
+        self, state: SEState, key: jax.Array, decay_steps: jax.Array | None = None
+    ) -> tuple[SEState, dict[str, jax.Array]]:
+        """One Skillset Empowerment update (jit it).  Returns the new state and scalar metrics.
+
+        `decay_steps` (float scalar, traced): the actors' decay length in place of
+        `hp.actor_lr_decay` (> 0), so that one compiled update serves every run length."""
         hp, env = self.hp, self.env
+        lam_opt, mu_opt = self.lam_opt, self.mu_opt
+        if decay_steps is not None:
+            lam_opt = optax.adam(_actor_rate(hp.actor_lr, hp, decay_steps))
+            mu_opt = optax.adam(_actor_rate(hp.phi_actor_lr, hp, decay_steps))
         batch, d = hp.batch, hp.skill_dim
         norm = state.norm
         phi = self._phi(state.mu, norm)
@@ -383,16 +403,16 @@ class SkillsetEmpowerment:
         slope = self._critic_slope(critic) / hp.perturb_std  # dQ_i/dπ_i, nats per unit
         _, pull = jax.vjp(lambda lam: self._pi(lam, norm, phi), state.lam)
         (grad_lam,) = pull(slope)
-        lam_upd, lam_opt = self.lam_opt.update(-grad_lam, state.lam_opt, state.lam)
+        lam_upd, lam_state = lam_opt.update(-grad_lam, state.lam_opt, state.lam)
         slope_phi = self._critic_slope(critic_phi)[0] / hp.phi_perturb_std
         grad_mu = jax.grad(lambda mu: self._phi(mu, norm))(state.mu) * slope_phi
-        mu_upd, mu_opt = self.mu_opt.update(-grad_mu, state.mu_opt, state.mu)
+        mu_upd, mu_state = mu_opt.update(-grad_mu, state.mu_opt, state.mu)
 
         new_state = SEState(
             mu=optax.apply_updates(state.mu, mu_upd),
-            mu_opt=mu_opt,
+            mu_opt=mu_state,
             lam=optax.apply_updates(state.lam, lam_upd),
-            lam_opt=lam_opt,
+            lam_opt=lam_state,
             psi=psi,
             psi_opt=psi_opt,
             critic=critic,

@@ -42,6 +42,12 @@ class MethodConfig:
         resolved, as the algorithm takes it."""
         return self
 
+    def split_traced(self) -> tuple[MethodConfig, dict[str, float]]:
+        """(this run config with the settings its algorithm's `update` also takes as traced
+        keyword arguments set to a placeholder, {argument: value}): runs whose configs differ
+        only in those settings share one compiled update.  Nothing by default."""
+        return self, {}
+
     def env_problems(self, env: Any) -> Iterator[tuple[str, str]]:
         """(field, message) for each rule between this method and an `Env` class."""
         for attr, what in self.needs.items():
@@ -164,6 +170,14 @@ class SkillsetEmpowermentConfig(_SkillsetForm):
         if self.actor_lr_decay != "updates":
             return self
         return dataclasses.replace(self, actor_lr_decay=updates)
+
+    def split_traced(self) -> tuple[MethodConfig, dict[str, float]]:
+        """A decay length > 0 is the update's traced `decay_steps` (placeholder 1), so runs of
+        different `train.updates` share one compiled update."""
+        if self.actor_lr_decay in (0, "updates"):
+            return self, {}
+        length = float(self.actor_lr_decay)
+        return dataclasses.replace(self, actor_lr_decay=1), {"decay_steps": length}
 
     def problems(self) -> Iterator[tuple[str, str]]:
         """(field, message) for each rule that ties fields together."""

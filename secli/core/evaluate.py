@@ -14,6 +14,7 @@ Estimator bias to know: a diagonal Gaussian fitted to u uniform on a box loses �
 
 from __future__ import annotations
 
+import functools
 from typing import Any, NamedTuple
 
 import jax
@@ -155,22 +156,19 @@ def evaluate(
     skill_dim: int,
     settings: EvalSettings,
 ) -> EvalResult:
-    """Run the protocol: `settings.repeats` independent sample sets and posteriors."""
+    """Run the protocol: `settings.repeats` independent sample sets and posteriors.
 
-    @jax.jit
-    def one(k):
-        k_s, k_f = jax.random.split(k)
-        smp = sample_skillset(
-            k_s, env, env_params, policy_mean, phi, settings.samples, sigma0, skill_dim
-        )
-        return held_out_mi(k_f, smp.obs_n, smp.u, settings), k_f, smp
-
-    under_fit = jax.jit(
-        lambda k_f, smp: held_out_mi(k_f, smp.state_n, smp.u, settings._replace(image=None))
-    )
+    Compiled once per (env, env_params, sigma0, skill_dim, settings, policy function, shapes):
+    a `policy_mean` that is a `jax.tree_util.Partial` (its arrays, e.g. π and the normaliser,
+    as arguments) and φ are traced, so every checkpoint of a run shares the compiled code; any
+    other callable is compiled again for each call."""
+    if not isinstance(policy_mean, jax.tree_util.Partial):
+        policy_mean = jax.tree_util.Partial(policy_mean)
     pairs = []
     for k in jax.random.split(key, settings.repeats):
-        mi, k_f, smp = one(k)
+        mi, k_f, smp = _observed_mi(
+            k, env, env_params, policy_mean, phi, sigma0, skill_dim, settings
+        )
         # Where every observation is its state (four rooms, mountain car) the state's fit would
         # repeat the observation's on the same rows with the same key: reuse it.
         same = (
@@ -178,7 +176,7 @@ def evaluate(
             and smp.obs_n.shape == smp.state_n.shape
             and bool(jnp.array_equal(smp.obs_n, smp.state_n))
         )
-        pairs.append((mi, mi if same else under_fit(k_f, smp)))
+        pairs.append((mi, mi if same else _underlying_mi(k_f, smp, settings)))
     values = [float(v) for v, _ in pairs]
     under = [float(v) for _, v in pairs]
     return EvalResult(
@@ -190,6 +188,31 @@ def evaluate(
         float(np.mean(under)),
         _stderr(under),
     )
+
+
+@functools.partial(jax.jit, static_argnums=(1, 2, 5, 6, 7))
+def _observed_mi(
+    k: jax.Array,
+    env: Any,
+    env_params: Any,
+    policy_mean: jax.tree_util.Partial,
+    phi: jax.Array,
+    sigma0: float,
+    skill_dim: int,
+    settings: EvalSettings,
+) -> tuple[jax.Array, jax.Array, Samples]:
+    """One repeat: (held-out Ĩ of the observations, the fit's key, the samples)."""
+    k_s, k_f = jax.random.split(k)
+    smp = sample_skillset(
+        k_s, env, env_params, policy_mean, phi, settings.samples, sigma0, skill_dim
+    )
+    return held_out_mi(k_f, smp.obs_n, smp.u, settings), k_f, smp
+
+
+@functools.partial(jax.jit, static_argnums=(2,))
+def _underlying_mi(k_f: jax.Array, smp: Samples, settings: EvalSettings) -> jax.Array:
+    """The same repeat's held-out Ĩ of the underlying state, with an MLP posterior."""
+    return held_out_mi(k_f, smp.state_n, smp.u, settings._replace(image=None))
 
 
 def _stderr(values: list[float]) -> float:

@@ -67,7 +67,7 @@ def time_update(cfg: PipelineConfig, devices: int, repeats: int) -> dict[str, An
     state = compiled.init(jax.random.PRNGKey(0))
     key = jax.random.PRNGKey(1)
     t = time.perf_counter()
-    update = compiled.update_at.lower(state, key, 0).compile()
+    update = jax.jit(compiled.update_at).lower(state, key, 0).compile()
     compile_s = time.perf_counter() - t
     state, _ = update(state, key, 0)
     jax.block_until_ready(state)

@@ -1,7 +1,9 @@
 """The compiled algorithm of one (env, method) config: its jitted init and update, on devices.
 
 Built once per process and config (`compile_method`), so every stage of a pipeline reuses the
-compiled code.
+compiled code.  Settings the update takes as traced arguments (`MethodConfig.split_traced`: the
+actors' decay length, which follows `train.updates`) are not part of that key, so runs of
+different lengths share one compiled update.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from secli.algos import make_algorithm
 from secli.config import METHODS, PipelineConfig
@@ -23,7 +26,7 @@ class Compiled(NamedTuple):
 
     env: Any
     env_params: Any
-    algo: Any
+    algo: Any  # its config's traced settings are placeholders: step with `update_at`
     init: Callable[[jax.Array], Any]
     update_at: Callable[[Any, jax.Array, int], tuple[Any, dict[str, jax.Array]]]  # update k
     finite: Callable[[Any], jax.Array]
@@ -58,8 +61,14 @@ def resolve_devices(setting: int | str, method_id: str) -> list[Any]:
 def compile_method(cfg: PipelineConfig, devices: int = 1) -> Compiled:
     """The compiled algorithm of a pipeline config (built once per process and (env, method)),
     its per-coordinate work sharded over the first `devices` devices; the method's settings
-    that follow the run's length are resolved from `train.updates`."""
-    return _compile(cfg.env, cfg.run_method, devices)
+    that follow the run's length are resolved from `train.updates` and passed to the update as
+    traced arguments."""
+    method, traced = cfg.run_method.split_traced()
+    compiled = _compile(cfg.env, method, devices)
+    if not traced:
+        return compiled
+    values = {name: np.float32(value) for name, value in traced.items()}
+    return compiled._replace(update_at=functools.partial(compiled.update_at, **values))
 
 
 @functools.lru_cache(maxsize=4)
@@ -75,8 +84,8 @@ def _compile(env_cfg: Any, method_cfg: Any, devices: int) -> Compiled:
         NamedSharding(mesh, PartitionSpec()) if mesh else SingleDeviceSharding(jax.devices()[0])
     )
 
-    def update_at(state: Any, base_key: jax.Array, update: jax.Array) -> tuple[Any, dict]:
-        return algo.update(state, jax.random.fold_in(base_key, update))
+    def update_at(state: Any, base_key: jax.Array, update: jax.Array, **traced: Any) -> tuple:
+        return algo.update(state, jax.random.fold_in(base_key, update), **traced)
 
     def finite(tree: Any) -> jax.Array:
         leaves = jax.tree.leaves(tree)

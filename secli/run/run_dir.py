@@ -12,6 +12,7 @@ damaged-checkpoints/   checkpoints that did not restore on --resume, set aside (
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -90,13 +91,20 @@ def load_skillset(target: str | Path, step: int | None = None) -> Skillset:
                 else (f"the newest checkpoint that restores is update {good}: pass --step {good}")
             )
             raise UserError(f"{e}; {advice}") from None
-    algo = compiled.algo
-    phi, pi = algo.greedy(state)
-
-    def policy_mean(obs: jax.Array, z: jax.Array) -> jax.Array:
-        return algo.policy_mean(pi, state.norm, obs, z[None])
-
+    phi, pi = compiled.algo.greedy(state)
+    policy_mean = jax.tree_util.Partial(_GreedyPolicy(compiled.algo), pi, state.norm)
     return Skillset(cfg, run_dir, int(step), compiled, state, phi, pi, policy_mean)
+
+
+@dataclasses.dataclass(frozen=True)
+class _GreedyPolicy:
+    """`(pi, norm, obs, z [N, d]) -> actions` of one algorithm; equal for the same algorithm, so
+    `secli.core.evaluate` compiles once for every checkpoint of a run (π, norm are arguments)."""
+
+    algo: Any
+
+    def __call__(self, pi: jax.Array, norm: Any, obs: jax.Array, z: jax.Array) -> jax.Array:
+        return self.algo.policy_mean(pi, norm, obs, z[None])
 
 
 def _locate(target: Path, step: int | None) -> tuple[Path, int | None]:
