@@ -89,6 +89,7 @@ def test_gcrl_goals_are_uniform_over_the_reachable_states() -> None:
     assert env.log_goal_density(p) == pytest.approx(-np.log(4 * 10**4))
 
 
+@pytest.mark.slow
 def test_gcrl_raises_its_own_objective() -> None:
     _, first, last = _train_bound(GCRL, SMALL[:2])
     assert last > first + 5.0, (first, last)

@@ -75,7 +75,7 @@ from secli.core.skillset import (
 )
 
 
-def _actor_rate(rate: float, hp: Any, decay_steps: Any = None) -> Any:
+def _actor_rate(rate: float, hp: Any, decay_steps: jax.Array | None = None) -> Any:
     """An actor's Adam rate: constant, or cosine-decayed to `actor_lr_floor`·rate over
     `actor_lr_decay` updates (the optimiser then carries a step count in its state) — or over
     `decay_steps` (a traced float scalar) where given.  `hp` is `PipelineConfig.run_method`: the
@@ -84,14 +84,15 @@ def _actor_rate(rate: float, hp: Any, decay_steps: Any = None) -> Any:
         raise TypeError("actor_lr_decay 'updates' is unresolved: pass PipelineConfig.run_method")
     if hp.actor_lr_decay == 0:
         return rate
-    length = float(hp.actor_lr_decay) if decay_steps is None else decay_steps
     floor = hp.actor_lr_floor
+    if decay_steps is None:
+        return optax.cosine_decay_schedule(rate, hp.actor_lr_decay, alpha=floor)
 
     def schedule(count: jax.Array) -> jax.Array:
-        # optax.cosine_decay_schedule's, with a length that may be traced: `count * (π · 1/T)`
-        # is what XLA makes of its `π·count / T` for a constant T, so both give the same bits.
-        count = jnp.minimum(count, length)
-        cosine = 0.5 * (1 + jnp.cos(count * (jnp.pi * (1 / length))))
+        # optax's, for a traced length T: `count · (π · 1/T)` is what XLA makes of its
+        # `π·count / T` for a constant T, so both give the same bits (tests/test_compiled.py).
+        count = jnp.minimum(count, decay_steps)
+        cosine = 0.5 * (1 + jnp.cos(count * (jnp.pi * (1 / decay_steps))))
         return rate * ((1 - floor) * cosine + floor)
 
     return schedule
