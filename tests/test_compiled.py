@@ -8,6 +8,7 @@ from pathlib import Path
 
 import jax
 import numpy as np
+import pytest
 
 from secli.algos.skillset_empowerment import SkillsetEmpowerment
 from secli.config import load_pipeline
@@ -16,6 +17,7 @@ from secli.run.compiled import compile_method
 from secli.run.run_dir import load_skillset
 
 
+@pytest.mark.slow  # compiles the update twice
 def test_runs_of_any_length_share_one_update_with_the_same_bits(smoke_pipeline) -> None:
     """The decay length is a traced argument: one compiled update for train.updates = 7 and 20,
     and its states equal, update for update, those of the update compiled with the length as a
