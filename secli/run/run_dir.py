@@ -12,6 +12,7 @@ damaged-checkpoints/   checkpoints that did not restore on --resume, set aside (
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -81,12 +82,8 @@ def load_skillset(target: str | Path, step: int | None = None) -> Skillset:
     abstract = jax.eval_shape(compiled.init, jax.random.PRNGKey(cfg.seed))
     with Checkpoints(ckpt_dir) as ckpt:
         state, step = _restore(ckpt, abstract, step)
-    algo = compiled.algo
-    phi, pi = algo.greedy(state)
-
-    def policy_mean(obs: jax.Array, z: jax.Array) -> jax.Array:
-        return algo.policy_mean(pi, state.norm, obs, z[None])
-
+    phi, pi = compiled.algo.greedy(state)
+    policy_mean = jax.tree_util.Partial(_GreedyPolicy(compiled.algo), pi, state.norm)
     return Skillset(cfg, run_dir, int(step), compiled, state, phi, pi, policy_mean)
 
 
@@ -110,6 +107,17 @@ def _restore(ckpt: Checkpoints, abstract: Any, step: int | None) -> tuple[Any, i
             )
             raise UserError(f"{e}; {advice}") from None
     raise UserError(f"{ckpt.directory}: the run is saving checkpoints too fast to read; try again")
+
+
+@dataclasses.dataclass(frozen=True)
+class _GreedyPolicy:
+    """`(pi, norm, obs, z [N, d]) -> actions` of one algorithm; equal for the same algorithm, so
+    `secli.core.evaluate` compiles once for every checkpoint of a run (π, norm are arguments)."""
+
+    algo: Any
+
+    def __call__(self, pi: jax.Array, norm: Any, obs: jax.Array, z: jax.Array) -> jax.Array:
+        return self.algo.policy_mean(pi, norm, obs, z[None])
 
 
 def _locate(target: Path, step: int | None) -> tuple[Path, int | None]:
