@@ -913,7 +913,7 @@ def reach(
     map where it has one, else the fresh posterior's.  An environment
     without a goal space (Env.goal_space) is refused.
 
-    Example: secli reach checkpoints/four_rooms_nav_quick --goals 1000 --json
+    Example: secli reach checkpoints/four_rooms_nav_quick/seed-0 --goals 1000 --json
     """
     import json
 
