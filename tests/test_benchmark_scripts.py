@@ -20,6 +20,7 @@ def test_the_scripts_are_where_the_index_says() -> None:
     assert {p.name for p in BENCHMARKS.glob("*.py")} == {
         "checkpoint_curve.py",
         "migrate_records.py",
+        "plot_curves.py",
         "table1.py",
     }
 
