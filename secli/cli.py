@@ -782,7 +782,7 @@ def reproduce(
     budget: Annotated[
         str,
         typer.Option(
-            metavar="NAME", help="Named budget: quick (Table 1), converged, or smoke (seconds)."
+            metavar="NAME", help="Named budget: quick (Table 1), converged, or smoke (minutes)."
         ),
     ] = "quick",
     domains: Annotated[
@@ -824,7 +824,8 @@ def reproduce(
     and machine) and renders DIR/table1.md with the shipped figures and the
     paper's beside yours.  Run the same command again to continue after an
     interruption.  Budgets (wall clock on a 2-core laptop-class CPU): quick,
-    about 3 h per seed; converged, about 4.5 h per seed; smoke, seconds.
+    about 3 h per seed; converged, about 4.5 h per seed; smoke, a few
+    minutes (12 runs of 20 updates).
 
     Example: secli reproduce --domains four_rooms_nav --methods gcrl --seeds 0 --out repro/
     """

@@ -134,7 +134,7 @@ BUDGETS = {
         ),
     ]
 }
-"""`quick` is the Table 1 budget, `converged` the converged table, `smoke` a seconds-long check."""
+"""`quick` is the Table 1 budget, `converged` the converged table, `smoke` a minutes-long check."""
 
 
 def expand(
