@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import dataclasses
 
+from secli.config.validate import NO_CAP as UPDATES_NO_CAP
+from secli.run.paper import OURS
 from secli.run.records import EQ7
 
-OURS = "skillset_empowerment"
 BASELINES = ("vic", "gcrl", "rig")
 METHODS = (OURS, EQ7, *BASELINES)
 """Method ids, as in pipelines; `EQ7` is Skillset Empowerment with `method.posterior=current`."""
-NO_CAP = "train.updates=100000000"  # a wall-clock run: the minutes stop it
+NO_CAP = f"train.updates={UPDATES_NO_CAP}"  # a wall-clock run: the minutes stop it
 KEEP_ALL = "train.keep=1000"  # every checkpoint stays, for a learning curve afterwards
 
 

@@ -25,31 +25,10 @@ from secli.config import METHODS as CONFIG_METHODS
 from secli.errors import UserError
 from secli.run import stats
 from secli.run.jsonl import read_records
+from secli.run.paper import DOMAINS, OURS, PAPER
 
-OURS = "skillset_empowerment"
 CURRENT = f"{OURS} (current)"  # the eq. 7 ablation: posterior trained on the current skillset
 
-# Held-out skillset size in nats, mean ± std over 5 seeds: Table 1 of "Skillset Empowerment"
-# (Learning large skillsets in stochastic settings with empowerment); mountain_car and ant are
-# OURS figures from the paper's text.  On the QR domains the table's GCRL column is RIG (GCRL in
-# a VAE's latent space, appendix F), so those figures sit under "rig".
-PAPER: dict[tuple[str, str], tuple[float, float]] = {
-    ("four_rooms_nav", OURS): (5.1, 0.3),
-    ("four_rooms_nav", "vic"): (0.2, 0.4),
-    ("four_rooms_nav", "gcrl"): (0.3, 0.4),
-    ("four_rooms_pnp", OURS): (8.7, 0.3),
-    ("four_rooms_pnp", "vic"): (-0.1, 0.3),
-    ("four_rooms_pnp", "gcrl"): (3.9, 0.6),
-    ("qr_nav", OURS): (3.5, 0.1),
-    ("qr_nav", "vic"): (-0.4, 0.0),
-    ("qr_nav", "rig"): (-0.4, 0.3),
-    ("qr_pnp", OURS): (6.0, 0.2),
-    ("qr_pnp", "vic"): (-0.6, 0.1),
-    ("qr_pnp", "rig"): (-2.6, 5.8),
-    ("mountain_car", OURS): (5.3, 0.3),
-    ("ant", OURS): (16.8, 1.8),
-}
-DOMAINS = ("four_rooms_nav", "four_rooms_pnp", "qr_nav", "qr_pnp", "mountain_car", "ant")
 METHODS = (OURS, CURRENT, *(m for m in CONFIG_METHODS if m != OURS))
 """Row and column order (the method table's, the eq. 7 ablation after Skillset Empowerment);
 other domains and methods follow, sorted."""

@@ -21,34 +21,13 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from secli.run import stats
-from secli.run.budgets import BUDGETS, METHODS, OURS
+from secli.run.budgets import BUDGETS, METHODS
+from secli.run.paper import DOMAINS, OURS, PAPER
 from secli.run.records import EQ7, Record, read
 
 ROOT = Path(__file__).parents[2]
 SHIPPED = ROOT / "benchmarks" / "results" / "records"
 TABLE1_MD = ROOT / "benchmarks" / "results" / "table1.md"
-DOMAINS = ("four_rooms_nav", "four_rooms_pnp", "qr_nav", "qr_pnp", "mountain_car", "ant")
-
-# Held-out skillset size in nats, mean ± std over 5 seeds: Table 1 of "Skillset Empowerment"
-# (Learning large skillsets in stochastic settings with empowerment); mountain_car and ant are
-# figures from the paper's text.  On the QR domains the table's GCRL column is RIG (GCRL in a
-# VAE's latent space, appendix F), so those figures sit under "rig".
-PAPER: dict[tuple[str, str], tuple[float, float]] = {
-    ("four_rooms_nav", OURS): (5.1, 0.3),
-    ("four_rooms_nav", "vic"): (0.2, 0.4),
-    ("four_rooms_nav", "gcrl"): (0.3, 0.4),
-    ("four_rooms_pnp", OURS): (8.7, 0.3),
-    ("four_rooms_pnp", "vic"): (-0.1, 0.3),
-    ("four_rooms_pnp", "gcrl"): (3.9, 0.6),
-    ("qr_nav", OURS): (3.5, 0.1),
-    ("qr_nav", "vic"): (-0.4, 0.0),
-    ("qr_nav", "rig"): (-0.4, 0.3),
-    ("qr_pnp", OURS): (6.0, 0.2),
-    ("qr_pnp", "vic"): (-0.6, 0.1),
-    ("qr_pnp", "rig"): (-2.6, 5.8),
-    ("mountain_car", OURS): (5.3, 0.3),
-    ("ant", OURS): (16.8, 1.8),
-}
 COMPARISONS = ((OURS, "vic", "Skillset Empowerment > VIC"), (OURS, EQ7, "eq. 16 > eq. 7"))
 COLLAPSED = "✗"
 START = re.compile(r"<!-- secli:table (?P<name>[\w:.-]+) -->")
