@@ -32,6 +32,7 @@ def test_perturbed_forward_equals_copied_parameters():
     np.testing.assert_allclose(got, want, atol=1e-5)
 
 
+@pytest.mark.slow
 def test_mi_estimator_known_answer():
     """s_n = z + N(0, σ²): I ≈ d·log(2e^φ) − (d/2)·log(2πe·σ²), φ = 0 (edges cost a little)."""
     d, sigma, n = 2, 0.05, 8192
@@ -212,6 +213,7 @@ def test_a_coordinate_subset_fits_those_critics_as_the_full_update_does(smoke_pi
     np.testing.assert_allclose(part.psi, full.psi, rtol=1e-5, atol=1e-6)
 
 
+@pytest.mark.slow
 def test_policy_skill_gain_scales_only_the_skill_rows(smoke_pipeline):
     (_, _, plain), (_, _, gained) = (
         _algo(
@@ -274,6 +276,7 @@ def test_actor_lr_decay_defaults_to_the_runs_length(smoke_pipeline):
 
 
 @pytest.mark.parametrize("rates", [("1e-3", "0"), ("0", "2e-3")], ids=["pi-only", "phi-only"])
+@pytest.mark.slow
 def test_each_actor_ascends_its_critic(smoke_pipeline, rates):
     """One update from init: Adam's first step is rate·sign(gradient), so Δλ must equal
     actor_lr·sign(J_λᵀ·slope) and Δμ phi_actor_lr·sign(∂φ/∂μ·slope_φ), with the critics this
@@ -323,6 +326,7 @@ class _Echo:
         return state
 
 
+@pytest.mark.slow
 def test_evaluate_known_answer_at_table_1_sizes():
     """s_1 = u + N(0, σ²) with u = z·e^-φ, d = 4: Ĩ ≈ d·log 2 − (d/2)·log(2πe·σ²) ≈ 8 nats
     whatever φ is (the estimator works on unit skills); the shipped protocol's sample size."""
@@ -350,6 +354,7 @@ class _Blind(_Echo):
         return jnp.zeros(4), action, jnp.float32(0), jnp.bool_(False), {}
 
 
+@pytest.mark.slow
 def test_mi_underlying_is_fitted_on_the_state_when_the_observation_differs():
     """Same shapes, different values: the evaluation must fit the state, not reuse the
     observation's fit (which it does only where every observation equals its state)."""
@@ -366,6 +371,7 @@ def test_mi_underlying_is_fitted_on_the_state_when_the_observation_differs():
     assert r.mi_nats < 0.0 < 4.0 < r.mi_underlying_nats, r
 
 
+@pytest.mark.slow
 def test_no_information_reads_minus_0_18_per_dimension():
     """s_n independent of z: the estimate sits at the estimator's floor −0.176·d from both sides
     (a diagonal Gaussian fitted to a uniform), not merely ≤ 0."""
@@ -378,6 +384,7 @@ def test_no_information_reads_minus_0_18_per_dimension():
     assert floor - 0.05 <= got <= floor + 0.05, (got, floor)
 
 
+@pytest.mark.slow
 def test_phi_init_is_the_initial_phi(smoke_pipeline):
     """`phi_init` = 0.7: the initial state's greedy φ (f_μ's output bias through the squash) is
     0.7, and the first update's metric reads it.  Guards an init that ignores phi_init (the

@@ -103,6 +103,7 @@ def test_rig_latent_goals_are_the_probit_of_the_skill() -> None:
     assert np.all(np.isfinite(latent_goal(u)))
 
 
+@pytest.mark.slow
 def test_policy_skill_gain_scales_only_the_condition_rows() -> None:
     """The baselines' initial policy takes the same skill-input gain as Skillset Empowerment's."""
 

@@ -40,6 +40,7 @@ def test_runs_of_any_length_share_one_update_with_the_same_bits(smoke_pipeline) 
             np.testing.assert_array_equal(x, y, err_msg=f"update {update + 1}")
 
 
+@pytest.mark.slow
 def test_evaluate_compiles_once_per_run_with_the_same_bits(reference: Path) -> None:
     """Two checkpoints of a run: the evaluation compiles once for both (π, the normaliser and φ
     are arguments), and each result equals that of a policy closed over its own arrays."""

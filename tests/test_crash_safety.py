@@ -323,6 +323,7 @@ def test_a_file_where_the_run_directory_should_be(smoke_cli, tmp_path: Path) -> 
     assert line.startswith("secli: error: ") and "afile" in line
 
 
+@pytest.mark.slow
 def test_eval_prints_its_result_before_a_failing_write(
     runner, tmp_path: Path, reference: Path
 ) -> None:

@@ -78,6 +78,7 @@ def test_metadata(env_id: str) -> None:
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.slow
 def test_shapes_dtypes_and_stable_types(env_id: str) -> None:
     env = _env(env_id)
     obs, state = env.reset(KEY)
@@ -100,6 +101,7 @@ def test_shapes_dtypes_and_stable_types(env_id: str) -> None:
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.slow
 def test_vmap_jit_and_determinism(env_id: str) -> None:
     env, n = _env(env_id), 1024
     obs0, state0 = env.reset(KEY)

@@ -80,6 +80,7 @@ def test_reach_flag_is_gymnasiums_reward() -> None:
     np.testing.assert_allclose(rewards, gym_rewards, rtol=1e-5)
 
 
+@pytest.mark.slow
 def test_ppo_learns_a_contextual_bandit() -> None:
     def reset(key):
         goal = jax.random.uniform(key, (2,), minval=-1, maxval=1)
@@ -166,6 +167,7 @@ def test_hier_policy_rejects_a_task_of_another_domain(runner, run_dir: Path) -> 
 
 
 @pytest.mark.parametrize("name", sorted(TASKS))
+@pytest.mark.slow
 def test_every_task_steps_both_agents(name: str) -> None:
     task = TASKS[name]
     env = make(task.env_id)

@@ -105,6 +105,7 @@ def _noise(algo: SkillsetEmpowerment):
 
 
 @pytest.mark.parametrize("env_id", ["qr_nav", "qr_pnp"])
+@pytest.mark.slow
 def test_layered_candidates_equal_rendered_candidates(smoke_pipeline, env_id: str) -> None:
     """Every candidate's posterior features, convolution weights included, from the painted
     layers equal those of its rendered rollouts."""

@@ -57,6 +57,7 @@ def _assert_one_update_runs(cfg) -> None:
         ("qr_pnp", "current"),  # the eq. 7 ablation's path is the same on every domain
     ],
 )
+@pytest.mark.slow
 def test_one_update_runs_on_every_domain(env_id, posterior):
     path = Path(__file__).parents[1] / "pipelines" / f"{env_id}_quick.yaml"
     cfg = load_pipeline(path, [*TINY, "method.policy_hidden=[2]", f"method.posterior={posterior}"])
@@ -64,6 +65,7 @@ def test_one_update_runs_on_every_domain(env_id, posterior):
 
 
 @pytest.mark.parametrize("option", ["method.critic=mlp", "method.candidate_fit=full"])
+@pytest.mark.slow
 def test_method_options_run(option):
     path = Path(__file__).parents[1] / "pipelines" / "four_rooms_nav_smoke.yaml"
     cfg = load_pipeline(path, [*TINY, option])
@@ -77,6 +79,7 @@ def test_method_options_run(option):
 
 
 @pytest.mark.parametrize("option", ["method.candidate_fit=full", "method.net=mlp"])
+@pytest.mark.slow
 def test_qr_options_run(option):
     """The rendered candidate path (full refits) and the old MLP design on QR (MLP critics do
     not depend on the env: test_method_options_run)."""
@@ -88,6 +91,7 @@ VIC_PIPELINES = [PIPELINES[0].parent / f"vic_{d}_quick.yaml" for d in ("four_roo
 
 
 @pytest.mark.parametrize("path", VIC_PIPELINES, ids=lambda p: p.stem)
+@pytest.mark.slow
 def test_one_vic_update_runs(path):
     _assert_one_update_runs(load_pipeline(path, ["method.batch=4", "method.normalizer_samples=64"]))
 

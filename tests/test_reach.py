@@ -33,6 +33,7 @@ def _goals(env_id: str, num: int = 64):
 @pytest.mark.parametrize(
     "env_id", [pytest.param(e, marks=pytest.mark.slow) if e == "qr_pnp" else e for e in DOMAINS]
 )
+@pytest.mark.slow
 def test_a_goal_observation_achieves_its_goal(env_id: str) -> None:
     """Every observation a goal denotes is an end state that achieves exactly that goal."""
     env, space, goals = _goals(env_id)
@@ -83,6 +84,7 @@ def test_random_goals_are_end_states_of_one_skill(env_id: str) -> None:
         ("qr_nav:reach_cell", "qr_nav", "qr"),
     ],
 )
+@pytest.mark.slow
 def test_the_downstream_tasks_and_the_goal_space_agree(task: str, env_id: str, state: str):
     """The task draws the goal space's goals (same key, same goal) and succeeds exactly where
     the goal space says the end state reaches the goal."""

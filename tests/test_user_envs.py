@@ -87,6 +87,7 @@ def _pipeline(tmp_path: Path, env_id: str, skill_dim: int = 2) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_an_env_in_a_test_module_runs_through_train_eval_visualize(runner, tmp_path: Path) -> None:
     run_dir = tmp_path / "run"
     sets = [f"--set={s}" for s in TINY]
@@ -168,6 +169,7 @@ def test_gymnax_adapter_steps_as_gymnax_does() -> None:
         np.testing.assert_allclose(reward, want_reward, rtol=1e-6, atol=1e-6)
 
 
+@pytest.mark.slow
 def test_gymnax_env_trains_and_evaluates(runner, tmp_path: Path) -> None:
     run_dir = tmp_path / "run"
     pipeline = _pipeline(tmp_path, "gymnax:Pendulum-v1")

@@ -71,6 +71,7 @@ def nav(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return run_dir
 
 
+@pytest.mark.slow
 def test_trained_run_writes_every_figure(nav: Path) -> None:
     paths = vis.visualize_run(nav, skills=SKILLS)
     assert all(p.parent == nav / "figures" for p in paths)
