@@ -187,6 +187,29 @@ def test_candidate_chunking_does_not_change_the_update(smoke_pipeline):
     assert m1.keys() == m2.keys()
 
 
+def test_posterior_current_is_the_candidate_scorer_without_a_refit(smoke_pipeline):
+    """`posterior: current` scores candidates with the eq. 16 scorer refitting no step, which is
+    the eq. 7 score: the base posterior's Ĩ (`mi_estimate`, the whole network) of each one.  The
+    same scorer under `posterior: candidate` refits, and so scores each candidate higher."""
+    _, _, current = _algo(smoke_pipeline, "method.posterior=current")
+    _, _, candidate = _algo(smoke_pipeline)
+    assert current.refit_steps == 0 and candidate.refit_steps == 2 and not current.refit_all
+    state = jax.jit(current.init)(jax.random.PRNGKey(0))
+    psi, (phi, pi) = state.psi, current.greedy(state)
+    noise = sample_noise(jax.random.PRNGKey(1), 64, 2, current.horizon, current.env.action_size)
+    u = noise.u
+    x = current._greedy_rollouts(pi, state.norm, jnp.exp(phi) * u, noise)  # [B, obs]
+    x = jnp.stack([x, x[::-1]])  # a pair: the rollouts of skills u, and of skills u reversed
+
+    def score(algo):
+        inputs = algo._posterior_inputs(psi, x)  # the base posterior's features
+        return np.asarray(jax.jit(algo._score_pair)(psi, inputs, u))
+
+    eq_7 = np.asarray(jax.vmap(lambda xc: post.mi_estimate(current.post_spec, psi, xc, u))(x))
+    np.testing.assert_allclose(score(current), eq_7, rtol=0, atol=1e-6)
+    assert np.all(score(candidate) > eq_7 + 1e-4), (score(candidate), eq_7)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("critic", ["linear", "mlp"])
 def test_a_coordinate_subset_fits_those_critics_as_the_full_update_does(smoke_pipeline, critic):
@@ -201,9 +224,9 @@ def test_a_coordinate_subset_fits_those_critics_as_the_full_update_does(smoke_pi
     every, before, full = one_update()
     some, _, part = one_update("method.coordinates_per_update=5")
     np.testing.assert_array_equal(
-        every._coordinates(jax.random.PRNGKey(1)), np.arange(every.num_params)
+        every._draw_coordinates(jax.random.PRNGKey(1)), np.arange(every.num_params)
     )
-    drawn = np.asarray(some._coordinates(jax.random.PRNGKey(1)))
+    drawn = np.asarray(some._draw_coordinates(jax.random.PRNGKey(1)))
     assert len(set(drawn.tolist())) == 5 and drawn.max() < some.num_params
     kept = np.setdiff1d(np.arange(some.num_params), drawn)
     for a, b, c in zip(*(jax.tree.leaves(s.critic) for s in (part, full, before)), strict=True):

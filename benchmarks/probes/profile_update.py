@@ -87,7 +87,10 @@ def main() -> None:
 
         features_ms = median_ms(features, repeats=r)
         rows += [("candidate rollouts", features_ms)]
-    targets_ms = median_ms(lambda: algo._pair_targets(coords, pi, norm, psi, z, noise), repeats=r)
+    every = (coords, coords)  # rows and coordinates: all of them, on one device
+    targets_ms = median_ms(
+        lambda: algo._pi_pair_targets(*every, pi, norm, psi, z, noise), repeats=r
+    )
     update_ms = median_ms(algo.update, state, jax.random.PRNGKey(3), repeats=r)
     rows += [("head refits", targets_ms - features_ms), ("rest", update_ms - targets_ms)]
 

@@ -11,16 +11,17 @@ One update (`update`, one jitted function, no host sync):
    |π|×|π| matrix of parameter copies (a keypoint network, a few hundred weights, uses copies).
    `coordinates_per_update` = k > 0 evaluates the pairs of only k coordinates drawn at random
    each update (not in the paper; the critics of the others are kept, step 5).
-3. Posteriors (eq. 16).  A base posterior q_ψ(z | s_n), persistent across updates, first scores
-   the greedy skillset's fresh rollouts (the `mi_train` metric: a held-out training-time bound)
-   and then takes `posterior_steps` Adam steps on them.  `posterior: candidate` (the paper):
-   every candidate then gets its own posterior, the base one refitted by `candidate_steps`
-   fixed-length gradient steps of maximum likelihood on that candidate's own rollouts (its
-   output layer, `candidate_fit: head`, or every weight, `full`) — 2|π| + 2 posteriors per
-   update, all in one `jax.vmap`.  `posterior: current` (the eq. 6–7 ablation): the base
-   posterior, trained on the greedy skillset only, scores every candidate.  docs/decisions.md
-   says why the posteriors are refitted from the base each update rather than carried over.
-4. Critic targets (eq. 17): each candidate's variational MI Ĩ (eq. 8) on its B rollouts.
+3. Base posterior.  A base posterior q_ψ(z | s_n), persistent across updates, first scores the
+   greedy skillset's fresh rollouts (the `mi_train` metric: a held-out training-time bound) and
+   then takes `posterior_steps` Adam steps on them.
+4. Candidate posteriors and targets (eqs. 16–17).  `posterior: candidate` (the paper): every
+   candidate gets its own posterior, the base one refitted by `candidate_steps` fixed-length
+   gradient steps of maximum likelihood on that candidate's own rollouts (its output layer,
+   `candidate_fit: head`, or every weight, `full`) — 2|π| + 2 posteriors per update, all in one
+   `jax.vmap`.  `posterior: current` (the eq. 6–7 ablation) is the same scorer with no step: the
+   base posterior, trained on the greedy skillset only, scores every candidate.  A candidate's
+   target is its variational MI Ĩ (eq. 8) on its B rollouts.  docs/decisions.md says why the
+   posteriors are refitted from the base each update rather than carried over.
 5. Critics.  `critic: linear` — per coordinate a local-linear critic Q_i(Δ) = a_i + b_i·Δ in the
    offset Δ = (π_i - π̄_i)/σ_p, tracked by an exponential moving average of the pair's mean and
    half-difference (its least-squares fit); `critic: mlp` — per coordinate a small MLP Q_ωi(Δ)
@@ -146,13 +147,11 @@ class SkillsetEmpowerment:
         self.lam_opt = optax.adam(_actor_rate(hp.actor_lr, hp))
         self.mu_opt = optax.adam(_actor_rate(hp.phi_actor_lr, hp))
         self.critic_opt = optax.adam(hp.critic_lr)
-        # Variants, chosen here once, so that `update` reads as the paper's steps.
-        if hp.posterior == "current":  # eq. 7: the base posterior scores every candidate
-            self._pair_targets, self._phi_targets = self._current_pairs, self._current_phi
-        elif hp.candidate_fit == "full":  # eq. 16, every weight refitted per candidate
-            self._pair_targets, self._phi_targets = self._full_pairs, self._full_phi
-        else:  # eq. 16, the output layer refitted per candidate
-            self._pair_targets, self._phi_targets = self._head_pairs, self._head_phi
+        # Variants, chosen here once, so that `update` reads as the paper's steps.  Every
+        # candidate is scored by `_score_pair`: the base posterior refitted on the candidate's own
+        # rollouts (eq. 16), by no step under `posterior: current` (eq. 7).
+        self.refit_steps = 0 if hp.posterior == "current" else hp.candidate_steps
+        self.refit_all = hp.posterior == "candidate" and hp.candidate_fit == "full"
         if hp.critic == "linear":
             self._init_critic, self._fit_critic = self._init_linear, self._fit_linear
             self._critic_slope = self._linear_slope
@@ -258,7 +257,7 @@ class SkillsetEmpowerment:
 
     def _init_mlp(self, key: jax.Array, k: int) -> Critic:
         """k fresh MLP critics and their Adam states."""
-        params = jax.vmap(lambda kk: init_mlp(kk, self.critic_spec))(jax.random.split(key, k))
+        params = jax.vmap(lambda kc: init_mlp(kc, self.critic_spec))(jax.random.split(key, k))
         return Critic(params, jax.vmap(self.critic_opt.init)(params))
 
     # ---------------------------------------------------------------------------------- critics
@@ -296,14 +295,6 @@ class SkillsetEmpowerment:
         w, s, before = jax.vmap(fit_one)(critic.params, critic.opt_state, targets)
         return Critic(w, s), jnp.mean(before)
 
-    def _coordinates(self, key: jax.Array) -> jax.Array:
-        """The π coordinates [k] whose candidate pairs this update evaluates: all |π| (the
-        paper), or `coordinates_per_update` of them drawn without replacement."""
-        k = self.hp.coordinates_per_update
-        if k == 0 or k >= self.num_params:
-            return jnp.arange(self.num_params)
-        return jax.random.choice(jax.random.fold_in(key, 1), self.num_params, (k,), replace=False)
-
     def _fit_critics_at(
         self, critic: Critic, coords: jax.Array, targets: jax.Array
     ) -> tuple[Critic, jax.Array]:
@@ -325,6 +316,35 @@ class SkillsetEmpowerment:
 
         return jax.vmap(chord)(critic.params)
 
+    # ----------------------------------------------------------------------------------- actors
+    def _actor_optimizers(self, decay_steps: jax.Array | None):
+        """The actors' optimisers (f_λ's, f_μ's): decayed over `decay_steps` where given."""
+        if decay_steps is None:
+            return self.lam_opt, self.mu_opt
+        hp = self.hp
+        return (
+            optax.adam(_actor_rate(hp.actor_lr, hp, decay_steps)),
+            optax.adam(_actor_rate(hp.phi_actor_lr, hp, decay_steps)),
+        )
+
+    def _ascend_pi(self, opt, state: SEState, norm: Normalizer, phi: jax.Array, critic: Critic):
+        """Eq. 18: one step of f_λ up Σ_i Q_i(f_λ(s0, φ̄)[i]), the vector-Jacobian product of f_λ
+        with the slopes dQ_i/dπ_i [|π|] (nats per unit).  Returns (λ, its optimiser state,
+        the slopes)."""
+        slope = self._critic_slope(critic) / self.hp.perturb_std
+        _, pull = jax.vjp(lambda lam: self._pi(lam, norm, phi), state.lam)
+        (grad,) = pull(slope)
+        step, opt_state = opt.update(-grad, state.lam_opt, state.lam)
+        return optax.apply_updates(state.lam, step), opt_state, slope
+
+    def _ascend_phi(self, opt, state: SEState, norm: Normalizer, critic_phi: Critic):
+        """Eq. 20: one step of f_μ up Q_ρ(f_μ(s0)).  Returns (μ, its optimiser state, the slope
+        dQ_ρ/dφ, nats per unit)."""
+        slope = self._critic_slope(critic_phi)[0] / self.hp.phi_perturb_std
+        grad = jax.grad(lambda mu: self._phi(mu, norm))(state.mu) * slope
+        step, opt_state = opt.update(-grad, state.mu_opt, state.mu)
+        return optax.apply_updates(state.mu, step), opt_state, slope
+
     # ----------------------------------------------------------------------------------- update
     def update(
         self, state: SEState, key: jax.Array, decay_steps: jax.Array | None = None
@@ -333,86 +353,41 @@ class SkillsetEmpowerment:
 
         `decay_steps` (float scalar, traced): the actors' decay length in place of
         `hp.actor_lr_decay` (> 0), so that one compiled update serves every run length."""
-        hp, env = self.hp, self.env
-        lam_opt, mu_opt = self.lam_opt, self.mu_opt
-        if decay_steps is not None:
-            lam_opt = optax.adam(_actor_rate(hp.actor_lr, hp, decay_steps))
-            mu_opt = optax.adam(_actor_rate(hp.phi_actor_lr, hp, decay_steps))
-        batch, d = hp.batch, hp.skill_dim
-        norm = state.norm
+        hp, norm = self.hp, state.norm
+        noise = sample_noise(key, hp.batch, hp.skill_dim, self.horizon, self.env.action_size)
+
+        # 1. Greedy skillset (φ̄, π̄) and its rollouts.
         phi = self._phi(state.mu, norm)
         pi = self._pi(state.lam, norm, phi)
-        noise = sample_noise(key, batch, d, self.horizon, env.action_size)
-        u = noise.u
+        z = jnp.exp(phi) * noise.u
+        x_greedy = self._greedy_rollouts(pi, norm, z, noise)  # [B, obs]
 
-        # The greedy skillset.
-        z = jnp.exp(phi) * u
-        obs_greedy, _ = rollout(
-            env,
-            self.env_params,
-            lambda o: self.policy_mean(pi, norm, o, z[None]),
-            noise,
-            hp.sigma0,
-            1,
-        )
-        x_greedy = norm(obs_greedy[0])  # [B, obs]
+        # 2. Candidates: this update's π coordinates (pairs π̄ ± σ_p·e_i), and the φ pair.
+        coords = self._draw_coordinates(key)  # [k]
+        phis, pis = self._phi_candidates(state.lam, norm, phi)  # [2], [2, |π|]
 
-        # φ candidates: (φ̄ ± σ_φ, f_λ(s0, φ̄ ± σ_φ)).
-        phis = phi + hp.phi_perturb_std * jnp.array([1.0, -1.0])
-        pis = jax.vmap(lambda f: self._pi(state.lam, norm, f))(phis)
-        z_phi = jnp.exp(phis)[:, None, None] * u
+        # 3. Base posterior: its held-out score of the greedy rollouts, then a few steps on them.
+        mi_greedy, psi, psi_opt = self._base_posterior(state, x_greedy, noise.u)
 
-        def phi_actions(obs):
-            return jax.vmap(lambda w, o, zz: self.policy_mean(w, norm, o, zz))(pis, obs, z_phi)
-
-        obs_phi, _ = rollout(env, self.env_params, phi_actions, noise, hp.sigma0, 2)
-        x_phi = norm(obs_phi)  # [2, B, obs]
-
-        # Base posterior: score the greedy rollouts before training on them (a held-out
-        # training-time bound), then `posterior_steps` maximum-likelihood steps.
-        mi_greedy = post.mi_estimate(self.post_spec, state.psi, x_greedy, u)
-        psi, psi_opt = post.train_steps(
-            self.post_spec,
-            self.post_opt,
-            state.psi,
-            state.psi_opt,
-            x_greedy,
-            u,
-            hp.posterior_steps,
-        )
-        # π candidates (i, ±σ_p) for this update's coordinates i, and their targets (eq. 17).
-        coords = self._coordinates(key)  # [k]
+        # 4. Candidate posteriors and targets (eqs. 16–17), the π pairs split over the devices.
         targets = map_over_devices(
-            lambda i, c, *args: self._pair_targets(c[i], *args),
-            coords.shape[0],
-            self.mesh,
-            coords,
-            pi,
-            norm,
-            psi,
-            z,
-            noise,
+            self._pi_pair_targets, coords.shape[0], self.mesh, coords, pi, norm, psi, z, noise
         )  # [k, 2]
-        targets_phi = self._phi_targets(psi, x_phi, u)  # [2]
+        targets_phi = self._phi_pair_targets(phis, pis, norm, psi, noise)  # [2]
 
+        # 5. Critics (eqs. 17 and 19): the π critics of this update's coordinates, the φ critic.
         critic, critic_loss = self._fit_critics_at(state.critic, coords, targets)
-        critic_phi, critic_phi_loss = self._fit_critic(
-            state.critic_phi, jnp.reshape(targets_phi, (1, 2))
-        )
+        critic_phi, critic_phi_loss = self._fit_critic(state.critic_phi, targets_phi[None])
 
-        # Actors (eqs. 18, 20): ascend the critics through f_λ and f_μ.
-        slope = self._critic_slope(critic) / hp.perturb_std  # dQ_i/dπ_i, nats per unit
-        _, pull = jax.vjp(lambda lam: self._pi(lam, norm, phi), state.lam)
-        (grad_lam,) = pull(slope)
-        lam_upd, lam_state = lam_opt.update(-grad_lam, state.lam_opt, state.lam)
-        slope_phi = self._critic_slope(critic_phi)[0] / hp.phi_perturb_std
-        grad_mu = jax.grad(lambda mu: self._phi(mu, norm))(state.mu) * slope_phi
-        mu_upd, mu_state = mu_opt.update(-grad_mu, state.mu_opt, state.mu)
+        # 6. Actors (eqs. 18 and 20): f_λ and f_μ ascend their critics.
+        lam_opt, mu_opt = self._actor_optimizers(decay_steps)
+        lam, lam_state, slope = self._ascend_pi(lam_opt, state, norm, phi, critic)
+        mu, mu_state, slope_phi = self._ascend_phi(mu_opt, state, norm, critic_phi)
 
         new_state = SEState(
-            mu=optax.apply_updates(state.mu, mu_upd),
+            mu=mu,
             mu_opt=mu_state,
-            lam=optax.apply_updates(state.lam, lam_upd),
+            lam=lam,
             lam_opt=lam_state,
             psi=psi,
             psi_opt=psi_opt,
@@ -423,7 +398,7 @@ class SkillsetEmpowerment:
         )
         metrics = {
             "phi": phi,
-            "h_z": entropy_z(phi, d),
+            "h_z": entropy_z(phi, hp.skill_dim),
             "mi_train": mi_greedy,
             "critic_loss": critic_loss,
             "phi_critic_loss": critic_phi_loss,
@@ -432,59 +407,96 @@ class SkillsetEmpowerment:
         }
         return new_state, metrics
 
-    # Targets (eq. 17): `_pair_targets(coords [k], pi, norm, psi, z, noise)` -> [k, 2], the MI of
-    # the antithetic pairs (π̄ + σ_p·e_i, π̄ - σ_p·e_i) of coordinates `coords` (split over the
-    # devices by `map_over_devices`), and `_phi_targets(psi, x_phi [2, B, obs], u)` -> [2], the
-    # MI of the φ pair; one variant of each per posterior mode (see `__init__`).
-    def _head_pairs(self, coords, pi, norm, psi, z, noise) -> jax.Array:
-        """Each candidate scored by its own posterior head (`_head_scores`)."""
-        k = coords.shape[0]
-        _, _, head = post.split_head(self.post_spec, psi)
-        h = self._candidate_features(pi, norm, psi, coords, z, noise)  # [2k, B, hidden]
-        pair = jnp.stack([h[:k], h[k:]], 1)  # [k, 2, B, hidden]
-        return jax.vmap(self._head_scores, (None, 0, None))(head, pair, noise.u)
+    # ------------------------------------------------------------------- steps 1–2: the rollouts
+    def _greedy_rollouts(self, pi, norm, z, noise) -> jax.Array:
+        """Normalised s_n [B, obs] of the greedy skillset's B skills z [B, d]."""
+        obs, _ = rollout(
+            self.env,
+            self.env_params,
+            lambda o: self.policy_mean(pi, norm, o, z[None]),
+            noise,
+            self.hp.sigma0,
+            1,
+        )
+        return norm(obs[0])
 
-    def _full_pairs(self, coords, pi, norm, psi, z, noise) -> jax.Array:
-        """Each candidate scored by its own fully refitted posterior (`_full_scores`)."""
+    def _draw_coordinates(self, key: jax.Array) -> jax.Array:
+        """The π coordinates [k] whose candidate pairs this update evaluates: all |π| (the
+        paper), or `coordinates_per_update` of them drawn without replacement."""
+        count = self.hp.coordinates_per_update
+        if count == 0 or count >= self.num_params:
+            return jnp.arange(self.num_params)
+        return jax.random.choice(
+            jax.random.fold_in(key, 1), self.num_params, (count,), replace=False
+        )
+
+    def _phi_candidates(self, lam: jax.Array, norm: Normalizer, phi: jax.Array):
+        """The φ pair φ̄ ± σ_φ [2] and its policies f_λ(s0, φ̄ ± σ_φ) [2, |π|]."""
+        phis = phi + self.hp.phi_perturb_std * jnp.array([1.0, -1.0])
+        return phis, jax.vmap(lambda f: self._pi(lam, norm, f))(phis)
+
+    # --------------------------------------------------------------------- step 3: base posterior
+    def _base_posterior(self, state: SEState, x_greedy: jax.Array, u: jax.Array):
+        """The base posterior's Ĩ of the greedy rollouts x_greedy [B, obs] before training on
+        them (`mi_train`, a held-out training-time bound), then `posterior_steps` maximum-
+        likelihood Adam steps on them.  Returns (Ĩ, ψ, its optimiser state)."""
+        mi = post.mi_estimate(self.post_spec, state.psi, x_greedy, u)
+        psi, opt_state = post.train_steps(
+            self.post_spec,
+            self.post_opt,
+            state.psi,
+            state.psi_opt,
+            x_greedy,
+            u,
+            self.hp.posterior_steps,
+        )
+        return mi, psi, opt_state
+
+    # ------------------------------------------------------- step 4: candidate posteriors, targets
+    def _pi_pair_targets(self, rows, coords, pi, norm, psi, z, noise) -> jax.Array:
+        """Ĩ [k, 2] of the pairs (π̄ + σ_p·e_i, π̄ - σ_p·e_i) of the coordinates i in
+        coords[rows] (rows [k]: one device's share), each candidate under its own posterior
+        (`_score_pair`)."""
+        coords = coords[rows]
         k = coords.shape[0]
+        inputs = self._candidate_inputs(pi, norm, psi, coords, z, noise)  # [2k, B, ...]
+        pairs = jnp.stack([inputs[:k], inputs[k:]], 1)  # [k, 2, B, ...]
+        return jax.vmap(self._score_pair, (None, 0, None))(psi, pairs, noise.u)
+
+    def _phi_pair_targets(self, phis, pis, norm, psi, noise) -> jax.Array:
+        """Ĩ [2] of the φ pair (φ̄ ± σ_φ, f_λ(s0, φ̄ ± σ_φ)) (the quantity eq. 19 regresses on),
+        each candidate under its own posterior (`_score_pair`)."""
+        z = jnp.exp(phis)[:, None, None] * noise.u  # [2, B, d]
+
+        def actions(obs):
+            return jax.vmap(lambda w, o, zz: self.policy_mean(w, norm, o, zz))(pis, obs, z)
+
+        obs, _ = rollout(self.env, self.env_params, actions, noise, self.hp.sigma0, 2)
+        return self._score_pair(psi, self._posterior_inputs(psi, norm(obs)), noise.u)
+
+    def _candidate_inputs(self, pi, norm, psi, coords, z, noise) -> jax.Array:
+        """What `_score_pair` reads [2k, B, ...] of every candidate of `_candidates(coords)`:
+        `_posterior_inputs` of its s_n, from its painted layers when the env declares them and
+        both networks are keypoint networks (`_layered_features`; not with every weight
+        refitted), else from the rendered observations."""
+        if self.layered and not self.refit_all:
+            return self._layered_features(pi, psi, coords, z, noise)
         x = norm(self._candidate_rollouts(pi, norm, coords, z, noise))  # [2k, B, obs]
-        pair = jnp.stack([x[:k], x[k:]], 1)  # [k, 2, B, obs]
-        return jax.vmap(self._full_scores, (None, 0, None))(psi, pair, noise.u)
+        return self._posterior_inputs(psi, x)
 
-    def _current_pairs(self, coords, pi, norm, psi, z, noise) -> jax.Array:
-        """Each candidate scored by the base posterior (eq. 7)."""
-        u, k = noise.u, coords.shape[0]
-        _, _, head = post.split_head(self.post_spec, psi)
-        h = self._candidate_features(pi, norm, psi, coords, z, noise)  # [2k, B, hidden]
-        pair = jnp.stack([h[:k], h[k:]], 1)  # [k, 2, B, hidden]
-        return jnp.mean(post.head_log_prob(head, pair, u), axis=-1) + u.shape[-1] * LOG2
-
-    def _head_phi(self, psi: jax.Array, x_phi: jax.Array, u: jax.Array) -> jax.Array:
-        trunk, trunk_params, head = post.split_head(self.post_spec, psi)
-        return self._head_scores(head, post.features(trunk, trunk_params, x_phi), u)
-
-    def _full_phi(self, psi: jax.Array, x_phi: jax.Array, u: jax.Array) -> jax.Array:
-        return self._full_scores(psi, x_phi, u)
-
-    def _current_phi(self, psi: jax.Array, x_phi: jax.Array, u: jax.Array) -> jax.Array:
-        return jax.vmap(lambda x: post.mi_estimate(self.post_spec, psi, x, u))(x_phi)
+    def _posterior_inputs(self, psi: jax.Array, x: jax.Array) -> jax.Array:
+        """What `_score_pair` reads of normalised s_n x [..., obs]: x itself when every weight is
+        refitted, else the base posterior's last hidden features [..., hidden]."""
+        if self.refit_all:
+            return x
+        trunk, trunk_params, _ = post.split_head(self.post_spec, psi)
+        return post.features(trunk, trunk_params, x)
 
     def _candidates(self, coords: jax.Array) -> tuple[jax.Array, jax.Array]:
         """(index, delta) [2k] of the antithetic candidates π̄ + σ_p·e_i, then π̄ - σ_p·e_i."""
         k, std = coords.shape[0], self.hp.perturb_std
         delta = jnp.concatenate([jnp.full(k, std), jnp.full(k, -std)])
         return jnp.concatenate([coords, coords]), delta
-
-    def _candidate_features(self, pi, norm, psi, coords, z, noise) -> jax.Array:
-        """The base posterior's last hidden features [2k, B, hidden] of the s_n of every
-        candidate of `_candidates(coords)`: from its painted layers when the env declares them
-        and both networks are keypoint networks (`_layered_features`), else from the rendered
-        observations."""
-        if self.layered:
-            return self._layered_features(pi, psi, coords, z, noise)
-        trunk, trunk_params, _ = post.split_head(self.post_spec, psi)
-        x = norm(self._candidate_rollouts(pi, norm, coords, z, noise))
-        return post.features(trunk, trunk_params, x)
 
     def _candidate_rollouts(self, pi, norm, coords, z, noise) -> jax.Array:
         """s_n [2k, B, obs] of the candidates `_candidates(coords)`, rendered.
@@ -515,7 +527,7 @@ class SkillsetEmpowerment:
         return obs.reshape((-1,) + obs.shape[2:])[:count]
 
     def _layered_features(self, pi, psi, coords, z, noise) -> jax.Array:
-        """`_candidate_features` without rendering a candidate's observation.
+        """The base posterior's features of `_candidate_inputs` without rendering a candidate.
 
         Candidates share each step's background (common random numbers), so its soft-argmax
         sums are computed once per step and skill for each distinct convolution — the greedy
@@ -587,37 +599,36 @@ class SkillsetEmpowerment:
         h = trunk.head.apply(trunk_params[trunk.conv_params :], keypoints_q)
         return jnp.tanh(h) if trunk.activation == "tanh" else jax.nn.relu(h)
 
-    def _head_scores(self, head0: jax.Array, pair_h: jax.Array, u: jax.Array) -> jax.Array:
-        """Fit a posterior head to each candidate of an antithetic pair and score it (eqs. 16–17).
+    def _score_pair(self, psi: jax.Array, pair: jax.Array, u: jax.Array) -> jax.Array:
+        """Fit a posterior to each candidate of an antithetic pair and score it (eqs. 16–17).
 
-        Each candidate's posterior is the base posterior with its output layer refitted by
-        `candidate_steps` fixed-length gradient steps (`secli.core.posterior.normalized_descent`) of
-        maximum likelihood on that candidate's own rollouts, which it then scores: a
+        Each candidate's posterior is the base posterior `psi` refitted by `refit_steps`
+        fixed-length gradient steps (`secli.core.posterior.normalized_descent`) of maximum
+        likelihood on that candidate's own rollouts, which it then scores: its output layer, a
         linear-Gaussian head over the base posterior's features (`candidate_fit: head`; cheap,
-        and little room to fit sampling noise).  pair_h: features [2, B, hidden] of the (+, -)
-        candidates; u: unit skills [B, d].  Returns the two candidates' Ĩ [2], nats.
+        and little room to fit sampling noise; pair: features [2, B, hidden]), or every weight
+        (`full`; pair: normalised s_n [2, B, obs]).  `posterior: current` refits nothing: the
+        base posterior scores every candidate (eq. 7).  u: unit skills [B, d].  Returns the two
+        candidates' Ĩ [2], nats.
         """
-        steps, lr, d = self.hp.candidate_steps, self.hp.candidate_lr, u.shape[-1]
+        steps, lr, d = self.refit_steps, self.hp.candidate_lr, u.shape[-1]
+        if self.refit_all:
 
-        def fit_head(h):
-            def loss(head):
-                return -jnp.mean(post.head_log_prob(head, h, u))
+            def score(x):
+                def loss(weights):
+                    return -jnp.mean(post.log_prob(self.post_spec, weights, x, u))
 
-            head = post.normalized_descent(loss, head0, steps, lr)
-            return jnp.mean(post.head_log_prob(head, h, u)) + d * LOG2
+                psi_c = post.normalized_descent(loss, psi, steps, lr)
+                return post.mi_estimate(self.post_spec, psi_c, x, u)
 
-        return jax.vmap(fit_head)(pair_h)
+        else:
+            _, _, head0 = post.split_head(self.post_spec, psi)
 
-    def _full_scores(self, psi: jax.Array, pair_x: jax.Array, u: jax.Array) -> jax.Array:
-        """`_head_scores` refitting every weight of the base posterior (`candidate_fit: full`)
-        on normalised s_n pair_x [2, B, obs]."""
-        steps, lr = self.hp.candidate_steps, self.hp.candidate_lr
+            def score(h):
+                def loss(head):
+                    return -jnp.mean(post.head_log_prob(head, h, u))
 
-        def fit_full(x):
-            def loss(weights):
-                return -jnp.mean(post.log_prob(self.post_spec, weights, x, u))
+                head = post.normalized_descent(loss, head0, steps, lr)
+                return jnp.mean(post.head_log_prob(head, h, u)) + d * LOG2
 
-            psi_c = post.normalized_descent(loss, psi, steps, lr)
-            return post.mi_estimate(self.post_spec, psi_c, x, u)
-
-        return jax.vmap(fit_full)(pair_x)
+        return jax.vmap(score)(pair)

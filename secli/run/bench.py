@@ -41,7 +41,7 @@ def matmul_flops_per_s(n: int = 1024, repeats: int = 10) -> float:
 
 def evaluated_coordinates(algo: Any) -> int:
     """The π coordinates k whose antithetic pairs one update evaluates: `coordinates_per_update`
-    when it is in (0, |π|), else all |π| (as `SkillsetEmpowerment._coordinates`)."""
+    when it is in (0, |π|), else all |π| (as `SkillsetEmpowerment._draw_coordinates`)."""
     k = algo.hp.coordinates_per_update
     return k if 0 < k < algo.num_params else algo.num_params
 
