@@ -17,6 +17,7 @@ from secli.core.evaluate import (
     held_out_mi,
     posterior_image,
 )
+from secli.core.layered import layered_features
 from secli.core.nets import (
     image_stats,
     keypoint_spec,
@@ -106,8 +107,8 @@ def _noise(algo: SkillsetEmpowerment):
 
 @pytest.mark.parametrize("env_id", ["qr_nav", "qr_pnp"])
 def test_layered_candidates_equal_rendered_candidates(smoke_pipeline, env_id: str) -> None:
-    """Every candidate's posterior features, convolution weights included, from the painted
-    layers equal those of its rendered rollouts."""
+    """`layered_features`' contract: every candidate's posterior features, convolution weights
+    included, from the painted layers equal those of its rendered rollouts."""
     algo = _keypoint_algo(smoke_pipeline, env_id)
     assert algo.layered
     state = jax.jit(algo.init)(jax.random.PRNGKey(0))
@@ -115,9 +116,28 @@ def test_layered_candidates_equal_rendered_candidates(smoke_pipeline, env_id: st
     noise = _noise(algo)
     z = jnp.exp(phi) * noise.u
     coords = jnp.arange(algo.num_params)
-    layered = jax.jit(algo._layered_features)(pi, state.psi, coords, z, noise)
-    obs = jax.jit(algo._candidate_rollouts)(pi, state.norm, coords, z, noise)
+    index, delta = algo._candidates(coords)
     trunk, trunk_params, _ = post.split_head(algo.post_spec, state.psi)
+    hp = algo.hp
+
+    def from_layers(pi, index, delta, z, noise, trunk_params):
+        return layered_features(
+            algo.env,
+            algo.env_params,
+            algo.policy_spec,
+            pi,
+            index,
+            delta,
+            hp.perturb_std,
+            z,
+            noise,
+            hp.sigma0,
+            trunk,
+            trunk_params,
+        )
+
+    layered = jax.jit(from_layers)(pi, index, delta, z, noise, trunk_params)
+    obs = jax.jit(algo._candidate_rollouts)(pi, state.norm, coords, z, noise)
     rendered = post.features(trunk, trunk_params, state.norm(obs))
     assert layered.shape == (2 * algo.num_params, 8, 5)
     np.testing.assert_allclose(layered, rendered, atol=1e-4)

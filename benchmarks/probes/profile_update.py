@@ -75,7 +75,7 @@ def main() -> None:
 
         bg_ms = median_ms(backgrounds, repeats=r)
         features_ms = median_ms(
-            lambda: algo._layered_features(pi, psi, coords, z, noise), repeats=r
+            lambda: algo._candidate_inputs(pi, norm, psi, coords, z, noise), repeats=r
         )
         rows += [("backgrounds", bg_ms), ("candidate rollouts", features_ms - bg_ms)]
     else:

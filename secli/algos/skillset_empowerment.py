@@ -53,16 +53,8 @@ from jax.sharding import Mesh
 
 from secli.core import posterior as post
 from secli.core.evaluate import sample_skillset
-from secli.core.nets import (
-    MLPSpec,
-    apply_perturbed,
-    image_stats,
-    init_mlp,
-    init_policy,
-    mlp_apply,
-    painted_keypoints,
-    sprite_pixels,
-)
+from secli.core.layered import layered_features
+from secli.core.nets import MLPSpec, apply_perturbed, init_mlp, init_policy, mlp_apply
 from secli.core.sharding import map_over_devices
 from secli.core.skillset import (
     LOG2,
@@ -136,7 +128,7 @@ class SkillsetEmpowerment:
         d, obs = hp.skill_dim, env.observation_size
         self.policy_spec = policy_spec(env, hp, d)
         self.num_params = self.policy_spec.num_params
-        # Candidates' keypoints from the env's layers (no rendering): see `_layered_features`.
+        # Candidates' keypoints from the env's layers (no rendering): `secli.core.layered`.
         self.layered = hp.net == "keypoint" and env.sprite_shape is not None
         self.mu_spec = MLPSpec((obs, *hp.actor_hidden, 1), "tanh")
         self.lam_spec = MLPSpec((obs + 1, *hp.actor_hidden, self.num_params), "tanh")
@@ -477,10 +469,26 @@ class SkillsetEmpowerment:
     def _candidate_inputs(self, pi, norm, psi, coords, z, noise) -> jax.Array:
         """What `_score_pair` reads [2k, B, ...] of every candidate of `_candidates(coords)`:
         `_posterior_inputs` of its s_n, from its painted layers when the env declares them and
-        both networks are keypoint networks (`_layered_features`; not with every weight
+        both networks are keypoint networks (`secli.core.layered`; not with every weight
         refitted), else from the rendered observations."""
         if self.layered and not self.refit_all:
-            return self._layered_features(pi, psi, coords, z, noise)
+            index, delta = self._candidates(coords)
+            trunk, trunk_params, _ = post.split_head(self.post_spec, psi)
+            hp = self.hp
+            return layered_features(
+                self.env,
+                self.env_params,
+                self.policy_spec,
+                pi,
+                index,
+                delta,
+                hp.perturb_std,
+                z,
+                noise,
+                hp.sigma0,
+                trunk,
+                trunk_params,
+            )
         x = norm(self._candidate_rollouts(pi, norm, coords, z, noise))  # [2k, B, obs]
         return self._posterior_inputs(psi, x)
 
@@ -525,79 +533,6 @@ class SkillsetEmpowerment:
 
         obs = jax.lax.map(one_chunk, (index, delta))
         return obs.reshape((-1,) + obs.shape[2:])[:count]
-
-    def _layered_features(self, pi, psi, coords, z, noise) -> jax.Array:
-        """The base posterior's features of `_candidate_inputs` without rendering a candidate.
-
-        Candidates share each step's background (common random numbers), so its soft-argmax
-        sums are computed once per step and skill for each distinct convolution — the greedy
-        one and the 2·|conv| that perturb one of its weights — and each candidate's keypoints
-        are those sums corrected at its sprites' pixels (`secli.core.nets.painted_keypoints`).  The
-        policy head of candidate c runs on the shared weights with a rank-one correction.
-        Equal to the rendered path up to float rounding (tests/test_nets.py).
-        """
-        env, params, spec, hp = self.env, self.env_params, self.policy_spec, self.hp
-        index, delta = self._candidates(coords)
-        conv_size = spec.conv_params
-        eye = hp.perturb_std * jnp.eye(conv_size)
-        convs = jnp.concatenate([pi[None, :conv_size], pi[:conv_size] + eye, pi[:conv_size] - eye])
-        variant = jnp.where(index < conv_size, 1 + index + conv_size * (delta < 0), 0)  # [C]
-        backgrounds = jax.vmap(jax.vmap(lambda k: env.background(k, params)))(noise.env_keys)
-        # The policy reads the observations after steps 1 .. n-1 (not s_n): [V, n-1, B, ...].
-        stats = jax.vmap(lambda w: image_stats(spec, w, backgrounds[:-1]))(convs)
-        obs0, state0 = env.reset(jax.random.PRNGKey(0), params)
-        count, batch = index.shape[0], noise.u.shape[0]
-
-        def painted(net, conv, stats_b, state):  # one skill's keypoints after a step
-            sprites = env.sprites(state, params)
-            rows, cols = sprite_pixels(sprites.cells, env.sprite_shape)
-            under = stats_b.logits[rows, cols]  # [S, h, w, K]
-            return painted_keypoints(
-                net, conv, stats_b, under, sprites.cells, sprites.colours, env.sprite_shape
-            )
-
-        def policy_keypoints(stats_t, state):  # stats_t [V, B, ...], state [C, B] -> [C, B, 2K]
-            def one(v, state_c):
-                stats_v = jax.tree.map(lambda a: a[v], stats_t)
-                return jax.vmap(painted, (None, None, 0, 0))(spec, convs[v], stats_v, state_c)
-
-            return jax.vmap(one)(variant, state)
-
-        head_index = jnp.maximum(index - conv_size, 0)
-        head_delta = jnp.where(index >= conv_size, delta, 0.0)
-        zc = jnp.broadcast_to(z, (count,) + z.shape)
-        transition = jax.vmap(jax.vmap(env.transition, (0, 0, 0, None)), (None, 0, 0, None))
-
-        def act(keypoints, state, keys, eps):  # one primitive step of every candidate's skills
-            x = jnp.concatenate([keypoints, zc], -1)
-            mean = apply_perturbed(spec.head, pi[conv_size:], head_index, head_delta, x)
-            return transition(keys, state, mean + hp.sigma0 * eps, params)
-
-        def body(carry, xs):
-            keypoints, state = carry
-            keys, eps, stats_t = xs
-            state = act(keypoints, state, keys, eps)
-            return (policy_keypoints(stats_t, state), state), None
-
-        start = jax.vmap(lambda w: spec.keypoints(w, obs0))(convs)[variant]  # [C, 2K]
-        carry = (
-            jnp.broadcast_to(start[:, None], (count, batch, start.shape[-1])),
-            jax.tree.map(lambda a: jnp.broadcast_to(a, (count, batch) + a.shape), state0),
-        )
-        keys, eps = noise.env_keys, noise.action_eps
-        steps = (keys[:-1], eps[:-1], jax.tree.map(lambda a: a.swapaxes(0, 1), stats))
-        (keypoints, state), _ = jax.lax.scan(body, carry, steps)
-        state_n = act(keypoints, state, keys[-1], eps[-1])
-
-        # The base posterior's features of every candidate's s_n, on the last step's background.
-        trunk, trunk_params, _ = post.split_head(self.post_spec, psi)
-        conv_q = trunk_params[: trunk.conv_params]
-        stats_q = image_stats(trunk, conv_q, backgrounds[-1])  # [B, ...]
-        keypoints_q = jax.vmap(jax.vmap(painted, (None, None, 0, 0)), (None, None, None, 0))(
-            trunk, conv_q, stats_q, state_n
-        )
-        h = trunk.head.apply(trunk_params[trunk.conv_params :], keypoints_q)
-        return jnp.tanh(h) if trunk.activation == "tanh" else jax.nn.relu(h)
 
     def _score_pair(self, psi: jax.Array, pair: jax.Array, u: jax.Array) -> jax.Array:
         """Fit a posterior to each candidate of an antithetic pair and score it (eqs. 16–17).

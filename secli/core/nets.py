@@ -62,7 +62,9 @@ class MLPSpec(NamedTuple):
         return out
 
 
-def _act(name: str, x: jax.Array) -> jax.Array:
+def activate(name: str, x: jax.Array) -> jax.Array:
+    """A hidden layer's activation `name` ("tanh" or "relu") of pre-activations x: the only place
+    that chooses between them."""
     return jnp.tanh(x) if name == "tanh" else jax.nn.relu(x)
 
 
@@ -103,7 +105,7 @@ def mlp_apply(spec: MLPSpec, flat: jax.Array, x: jax.Array) -> jax.Array:
         b = flat[offset + i * o : offset + (i + 1) * o]
         x = x @ w + b
         if n < len(layers) - 1:
-            x = _act(spec.activation, x)
+            x = activate(spec.activation, x)
     return x
 
 
@@ -161,7 +163,7 @@ def mlp_apply_perturbed(
         amount = jnp.where(layer_c == n, delta, 0.0)[:, None] * picked  # [C, B]
         x = x @ w + b + amount[..., None] * jax.nn.one_hot(col_c, o, dtype=x.dtype)[:, None, :]
         if n < len(layers) - 1:
-            x = _act(spec.activation, x)
+            x = activate(spec.activation, x)
     return x
 
 

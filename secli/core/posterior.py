@@ -21,7 +21,7 @@ import numpy as np
 import optax
 
 from secli.core.gaussian import diagonal_log_density
-from secli.core.nets import MLPSpec, Net, keypoint_spec
+from secli.core.nets import MLPSpec, Net, activate, keypoint_spec
 from secli.core.skillset import LOG2
 
 LOG_STD_MIN, LOG_STD_MAX = -7.0, 1.0
@@ -94,8 +94,7 @@ def split_head(spec: Net, psi: jax.Array) -> tuple[Net, jax.Array, jax.Array]:
 
 def features(trunk: Net, params: jax.Array, x: jax.Array) -> jax.Array:
     """The last hidden layer's activations [..., hidden] of a trunk from `split_head`."""
-    h = trunk.apply(params, x)
-    return jnp.tanh(h) if trunk.activation == "tanh" else jax.nn.relu(h)
+    return activate(trunk.activation, trunk.apply(params, x))
 
 
 def head_log_prob(head: jax.Array, h: jax.Array, u: jax.Array) -> jax.Array:
