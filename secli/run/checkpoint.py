@@ -16,6 +16,7 @@ or the last checkpoint may be lost.  Reading never writes into the directory.
 from __future__ import annotations
 
 import inspect
+import logging
 import re
 import shutil
 import sys
@@ -192,11 +193,24 @@ class _WithoutForeignThreads:
         return getattr(self._stream, name)
 
 
+class _WithoutOrbaxOrphans(logging.Filter):
+    """Drops asyncio's "Task/Future exception was never retrieved" for orbax's (tensorstore's)
+    reads of a checkpoint that failed to restore, logged when the orphan is collected."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        text = record.getMessage()
+        ours = "orbax" in text or "tensorstore" in text
+        return not ("exception was never retrieved" in text and ours)
+
+
 def _quiet_late_asyncio_noise() -> None:
     """Silence the late callbacks of the reads of a restore that fails (see
-    `_WithoutForeignThreads`) and the coroutines it leaves unawaited."""
+    `_WithoutForeignThreads`), the tasks and the coroutines it leaves behind."""
     if not isinstance(sys.stderr, _WithoutForeignThreads):
         sys.stderr = _WithoutForeignThreads(sys.stderr)
+    asyncio_log = logging.getLogger("asyncio")
+    if not any(isinstance(f, _WithoutOrbaxOrphans) for f in asyncio_log.filters):
+        asyncio_log.addFilter(_WithoutOrbaxOrphans())
     previous = sys.unraisablehook
     if getattr(previous, "secli_quiet", False):
         return
