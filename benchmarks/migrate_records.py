@@ -1,27 +1,36 @@
-"""One-off: convert the Table 1 run files of the old benchmark harness into `Record`s.
+"""One-off: convert the run files of the old benchmark harness into `Record`s.
 
     python benchmarks/migrate_records.py [--check]
 
 Reads `benchmarks/results/archive/table1_runs.jsonl` (the 5000-update table) and
 `benchmarks/results/archive/converged_runs.jsonl` (the converged table), and writes
-`benchmarks/results/records/quick.jsonl` and `records/converged.jsonl`.  Those files kept only
-the run directory, domain, method, seed, update and Ĩ, so a migrated record has no config, no
-per-repeat values and (mostly) no machine: `migrated_from` names the source line, the pipeline
-and overrides are those the old harness (`table1.py` BUDGETS) gave that run directory name,
-and `provenance.recorded_in` is the commit that added the line (`git blame`).  `--check`
-compares instead of writing (exit 1 on a difference; `recorded_in` aside).  Files it does not
+`benchmarks/results/records/quick.jsonl` and `records/converged.jsonl`; the learning curves the
+docs show (`CURVES`: one record per scored checkpoint, `run_dir` naming the archive file and the
+curve's label) into `records/curves.jsonl` and `records/equal_compute.jsonl`; and
+`archive/throughput.json` into `records/bench/throughput.jsonl` (`BenchRecord`s).  The Table 1
+run files kept only the run directory, domain, method, seed, update and Ĩ, so a migrated record
+has no config, no per-repeat values and (mostly) no machine: `migrated_from` names the source
+line, the pipeline and overrides are those the old harness (`table1.py` BUDGETS) gave that run
+directory name, and `provenance.recorded_in` is the commit that added the line (`git blame`).
+A curve point keeps what its line recorded (machine, jax, training minutes, samples) and None
+for the rest.  `--check` compares instead of writing (exit 1 on a difference; `recorded_in`
+aside).  Files it does not
 read stay in `archive/` (see its README.md).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import functools
 import json
 import re
 import subprocess
 import sys
 from pathlib import Path
 
+from secli.run.bench_records import BENCH_SCHEMA_VERSION, BenchRecord
+from secli.run.paper import OURS
 from secli.run.records import EQ7, SCHEMA_VERSION, Record
 
 ROOT = Path(__file__).parents[1]
@@ -84,11 +93,13 @@ def blame(path: Path) -> list[str]:
     return [row.split()[0].lstrip("^") for row in out.splitlines()]
 
 
-def migrate(budget: str, source: Path) -> list[Record]:
-    """The records of one old run file, in its line order."""
-    commits = blame(source)
+def migrate(budget: str, source: Path, blame_lines: bool = True) -> list[Record]:
+    """The records of one old run file, in its line order (`recorded_in` None without
+    `blame_lines`)."""
+    lines = source.read_text(encoding="utf-8").splitlines()
+    commits = blame(source) if blame_lines else [None] * len(lines)
     records = []
-    for i, text in enumerate(source.read_text(encoding="utf-8").splitlines()):
+    for i, text in enumerate(lines):
         line = json.loads(text)
         pipeline, overrides = pipeline_and_overrides(budget, line)
         method = EQ7 if line["method"].endswith("(current)") else line["method"]
@@ -135,6 +146,185 @@ def migrate(budget: str, source: Path) -> list[Record]:
     return records
 
 
+CURVES: dict[str, dict[str, tuple[str, ...]]] = {
+    "curves": {
+        "four_rooms_nav_20min.jsonl": ("phib1-s0", "phib1-s1", "phib1-s2"),
+        "cpu_pipelines.jsonl": (
+            "four_rooms_pnp/shipped-s0",
+            "four_rooms_pnp/shipped-s1",
+            "four_rooms_pnp/shipped-s2",
+            "vic-s0-minutes-scale-1.896",
+            "vic-s0-minutes-scale-1.698",
+        ),
+        "mountain_car_probes.jsonl": (
+            "coords48-100k-s0",
+            "coords48-100k-s1",
+            "coords48-100k-s2",
+            "converged-current-s1-k48",
+        ),
+        "qr_keypoint.jsonl": (
+            "kp-nav-s0",
+            "kp-nav-s1",
+            "kp-nav-s2",
+            "kp-pnp-s0-train",
+            "kp-pnp-s1",
+            "kp-pnp-s2",
+        ),
+    },
+    "equal_compute": {
+        "cpu_pipelines.jsonl": ("current-60k-s0", "current-60k-s1", "current-60k-s2"),
+    },
+}
+"""Per records file (its `budget`), the archived curves it holds: archive file -> labels
+(`env/label` where one label names curves of several domains)."""
+REEVALUATIONS = {
+    "equal_compute": ("four_rooms_pnp_eval_32768.jsonl", ("converged/", "current-60k")),
+}
+"""Re-evaluations of finished runs with more samples: file, and the run directories it keeps."""
+_MINUTES_SCALE = re.compile(r"minutes-scale-(?P<scale>[\d.]+)")
+_SEED = re.compile(r"-s(?P<seed>\d+)(?:-|$)")
+
+
+def _seed(line: dict) -> int:
+    """The training seed: the label's or run directory's `-sN` (a line with an eval protocol,
+    `samples`, keeps the evaluation's seed under `seed`), else `seed`."""
+    match = _SEED.search(line.get("label") or Path(line.get("run_dir", "")).name)
+    if match is None:
+        return line["seed"]
+    if "samples" not in line and line["seed"] != int(match["seed"]):
+        raise ValueError(f"seed {line['seed']} disagrees with {line.get('label')!r}")
+    return int(match["seed"])
+
+
+@functools.cache
+def _no_information(domain: str) -> float:
+    """The no-information reading of `domain` as the Table 1 run files hold it (it depends on
+    the skill dimension only)."""
+    rows = migrate("quick", ARCHIVE / SOURCES["quick"], blame_lines=False)
+    rows += migrate("converged", ARCHIVE / SOURCES["converged"], blame_lines=False)
+    [value] = {r.no_information_nats for r in rows if r.domain == domain}
+    return value
+
+
+def _provenance(line: dict, commit: str) -> dict:
+    """What an archived line says about its machine (the old scripts ran on CPU only)."""
+    machine = line.get("machine")
+    return {
+        "secli_version": None,
+        "git_commit": None,
+        "jax": line.get("jax"),
+        "jaxlib": None,
+        "device": "cpu" if machine else None,
+        "machine": machine,
+        "time": line.get("time"),
+        "recorded_in": commit,
+    }
+
+
+def _pipeline(name: str) -> str:
+    return Path(name).name.removesuffix(".yaml") + ".yaml"
+
+
+def curve_record(budget: str, source: Path, i: int, line: dict, commit: str) -> Record:
+    """One archived curve point (or re-evaluation) as a `Record`."""
+    domain = line.get("env") or Path(line["pipeline"]).name.removesuffix(".yaml")
+    overrides = list(line.get("overrides", []))
+    current = line.get("posterior") == "current" or "current" in line.get("run_dir", "")
+    if current and "method.posterior=current" not in overrides:
+        overrides.append("method.posterior=current")
+    method = line.get("method") or OURS
+    method = EQ7 if method == OURS and current else method
+    label = line.get("label")
+    run_dir = f"archive/{source.name}#{label}" if label else line["run_dir"]
+    repeats = line.get("per_repeat")
+    minutes = line.get("train_minutes")
+    scale = _MINUTES_SCALE.search(label or "")
+    note = f"wall clock scaled by the day's speed reference: {scale['scale']}x" if scale else ""
+    return Record(
+        version=SCHEMA_VERSION,
+        budget=budget,
+        domain=domain,
+        method=method,
+        seed=_seed(line),
+        pipeline=_pipeline(line.get("pipeline") or line["name"]),
+        overrides=overrides,
+        config=None,
+        config_hash=None,
+        updates=line["update"],
+        train_wall_s=None if minutes is None else 60.0 * minutes,
+        eval={
+            "samples": line.get("samples"),
+            "repeats": line.get("repeats"),
+            "seed": line.get("eval_seed", line["seed"] if "samples" in line else None),
+            "checkpoint_update": line["update"],
+        },
+        mi_nats=line["mi_nats"],
+        mi_stderr=line.get("mi_stderr"),
+        per_repeat=repeats,
+        no_information_nats=line.get("no_information_nats", _no_information(domain)),
+        run_dir=run_dir,
+        provenance=_provenance(line, commit),
+        migrated_from=f"benchmarks/results/archive/{source.name}:{i + 1}",
+        note=note,
+    )
+
+
+def migrate_curves(budget: str) -> list[Record]:
+    """The records of `CURVES[budget]` and `REEVALUATIONS[budget]`, in archive line order."""
+    out = []
+    for name, labels in CURVES[budget].items():
+        source = ARCHIVE / name
+        commits = blame(source)
+        for i, text in enumerate(source.read_text(encoding="utf-8").splitlines()):
+            line = json.loads(text)
+            if "update" in line and (
+                line.get("label") in labels or f"{line.get('env')}/{line.get('label')}" in labels
+            ):
+                out.append(curve_record(budget, source, i, line, commits[i]))
+    if budget in REEVALUATIONS:
+        name, keep = REEVALUATIONS[budget]
+        source = ARCHIVE / name
+        commits = blame(source)
+        for i, text in enumerate(source.read_text(encoding="utf-8").splitlines()):
+            line = json.loads(text)
+            if any(k in line["run_dir"] for k in keep):
+                out.append(curve_record(budget, source, i, line, commits[i]))
+    return out
+
+
+def migrate_throughput() -> list[BenchRecord]:
+    """archive/throughput.json's rows (four_rooms_nav, one hidden layer per policy size)."""
+    source = ARCHIVE / "throughput.json"
+    data = json.loads(source.read_text(encoding="utf-8"))
+    commit = subprocess.run(
+        ["git", "log", "-1", "--format=%H", "--", str(source.relative_to(ROOT))],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.strip()
+    line = {"machine": data["machine"], "jax": data["jax"]}
+    return [
+        BenchRecord(
+            version=BENCH_SCHEMA_VERSION,
+            domain="four_rooms_nav",
+            pipeline="four_rooms_nav_quick.yaml",
+            overrides=row["overrides"],
+            posterior=row["posterior"],
+            num_params=row["num_params"],
+            compile_s=row["compile_s"],
+            ms_per_update=row["ms_per_update"],
+            rollouts_per_s=row["rollouts_per_s"],
+            flops_per_update=row["flops_per_update"],
+            flops_per_s=row["flops_per_s"],
+            matmul_flops_per_s=data["matmul_flops_per_s"],
+            provenance={**_provenance(line, commit), "device": "; ".join(data["devices"])},
+            migrated_from=f"benchmarks/results/archive/throughput.json:rows[{i}]",
+        )
+        for i, row in enumerate(data["rows"])
+    ]
+
+
 def _comparable(text: str) -> list[dict]:
     """The records of `text` without `provenance.recorded_in`, which a history rewrite (a
     squash or rebase) changes."""
@@ -149,9 +339,11 @@ def main() -> None:
     ap.add_argument("--check", action="store_true", help="compare with the records; write none")
     args = ap.parse_args()
     differ = False
-    for budget, name in SOURCES.items():
-        text = "".join(r.to_json() + "\n" for r in migrate(budget, ARCHIVE / name))
-        out = RECORDS / f"{budget}.jsonl"
+    outputs = {RECORDS / f"{b}.jsonl": migrate(b, ARCHIVE / name) for b, name in SOURCES.items()}
+    outputs |= {RECORDS / f"{b}.jsonl": migrate_curves(b) for b in CURVES}
+    outputs[RECORDS / "bench" / "throughput.jsonl"] = migrate_throughput()
+    for out, rows in outputs.items():
+        text = "".join(json.dumps(dataclasses.asdict(r)) + "\n" for r in rows)
         if args.check:
             differ |= not out.is_file() or _comparable(out.read_text(encoding="utf-8")) != (
                 _comparable(text)

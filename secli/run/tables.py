@@ -16,85 +16,28 @@ from __future__ import annotations
 import argparse
 import re
 import sys
-from collections import defaultdict
-from collections.abc import Iterable
 from pathlib import Path
 
-from secli.run import stats
-from secli.run.budgets import BUDGETS, METHODS
-from secli.run.paper import DOMAINS, OURS, PAPER
+from secli.run import curve_tables, stats
+from secli.run.budgets import BUDGETS
+from secli.run.cells import (
+    COLLAPSED,
+    estimate,
+    group,
+    machines,
+    paper,
+    per_seed,
+    updates,
+)
+from secli.run.paper import OURS
 from secli.run.records import EQ7, Record, read
 
 ROOT = Path(__file__).parents[2]
 SHIPPED = ROOT / "benchmarks" / "results" / "records"
 TABLE1_MD = ROOT / "benchmarks" / "results" / "table1.md"
 COMPARISONS = ((OURS, "vic", "Skillset Empowerment > VIC"), (OURS, EQ7, "eq. 16 > eq. 7"))
-COLLAPSED = "✗"
 START = re.compile(r"<!-- secli:table (?P<name>[\w:.-]+) -->")
 END = "<!-- /secli:table -->"
-
-
-def latest(records: Iterable[Record]) -> list[Record]:
-    """One record per run (budget, domain, method, seed, run_dir): the highest update's, the
-    last written on a tie."""
-    best: dict[tuple, Record] = {}
-    for r in records:
-        key = (r.budget, r.domain, r.method, r.seed, r.run_dir)
-        if key not in best or r.updates >= best[key].updates:
-            best[key] = r
-    return list(best.values())
-
-
-def _order(name: str, known: tuple[str, ...]) -> tuple[int, str]:
-    return (known.index(name), "") if name in known else (len(known), name)
-
-
-def _cells(records: Iterable[Record]) -> dict[tuple[str, str], list[Record]]:
-    cells: dict[tuple[str, str], list[Record]] = defaultdict(list)
-    for r in sorted(latest(records), key=lambda r: r.seed):
-        cells[r.domain, r.method].append(r)
-    return dict(
-        sorted(cells.items(), key=lambda kv: (_order(kv[0][0], DOMAINS), _order(kv[0][1], METHODS)))
-    )
-
-
-def _fine(runs: list[Record]) -> list[float]:
-    return [r.mi_nats for r in runs if not stats.collapsed(r.mi_nats, r.no_information_nats)]
-
-
-def estimate(runs: list[Record]) -> str:
-    """`IQM [lo, hi]` over the runs that did not collapse, `+ k collapsed` if any did."""
-    fine = _fine(runs)
-    down = len(runs) - len(fine)
-    text = "–"
-    if len(fine) > 1:
-        ci = stats.bootstrap_ci([fine], stats.iqm)
-        text = f"{ci.point:.2f} [{ci.lo:.2f}, {ci.hi:.2f}]"
-    elif fine:
-        text = f"{fine[0]:.2f}"
-    return text + (f" + {down} collapsed" if down else "")
-
-
-def _per_seed(runs: list[Record]) -> str:
-    return ", ".join(
-        f"{r.mi_nats:.2f}{COLLAPSED if stats.collapsed(r.mi_nats, r.no_information_nats) else ''}"
-        for r in runs
-    )
-
-
-def _updates(runs: list[Record]) -> str:
-    values = sorted({r.updates for r in runs})
-    return f"{values[0]}" if len(values) == 1 else f"{values[0]}–{values[-1]}"
-
-
-def _paper(domain: str, method: str) -> str:
-    figure = PAPER.get((domain, method))
-    return "–" if figure is None else f"{figure[0]:.1f} ± {figure[1]:.1f}"
-
-
-def _machines(records: list[Record]) -> str:
-    machines = sorted({r.provenance.get("machine") or "not recorded" for r in records})
-    return "; ".join(machines)
 
 
 def render_table1(
@@ -109,8 +52,8 @@ def render_table1(
     probability-of-improvement table (`render_improvement`)."""
     records = [r for r in records if r.budget == budget]
     b = BUDGETS[budget]
-    cells = _cells(records)
-    refs = _cells(r for r in reference or [] if r.budget == budget)
+    cells = group(records)
+    refs = group(r for r in reference or [] if r.budget == budget)
     seeds = sorted({r.seed for r in records})
     lines = [
         f"**Budget `{budget}`**: {b.title}. Held-out Ĩ(Z; S_n) in nats (`secli eval`, latest"
@@ -118,7 +61,7 @@ def render_table1(
         " interval], every seed's value, and the paper's Table 1 figure (mean ± std over 5"
         f" seeds). {COLLAPSED} marks a run that collapsed to the no-information value; it is"
         f" shown, not averaged. Seeds: {', '.join(map(str, seeds)) or 'none'}. Machine:"
-        f" {_machines(records)}.{f' Records: `{source}`.' if source else ''}",
+        f" {machines(records)}.{f' Records: `{source}`.' if source else ''}",
         "",
     ]
     ref_head = " shipped |" if reference is not None else ""
@@ -132,8 +75,8 @@ def render_table1(
             shipped = refs.get((domain, method))
             ref = f" {estimate(shipped)} ({len(shipped)}) |" if shipped else " – |"
         lines.append(
-            f"| {domain} | {method} | {estimate(runs)} | {_per_seed(runs)} |"
-            f" {_updates(runs)} |{ref} {_paper(domain, method)} |"
+            f"| {domain} | {method} | {estimate(runs)} | {per_seed(runs)} |"
+            f" {updates(runs)} |{ref} {paper(domain, method)} |"
         )
     lines += ["", *(improvement_lines(cells) if improvement else []), *_notes(cells)]
     return "\n".join(lines) + "\n"
@@ -141,7 +84,7 @@ def render_table1(
 
 def render_improvement(records: list[Record], budget: str) -> str:
     """Markdown of the probability-of-improvement table alone, for `budget`'s records."""
-    lines = improvement_lines(_cells(r for r in records if r.budget == budget))
+    lines = improvement_lines(group(r for r in records if r.budget == budget))
     return "\n".join([f"Budget `{budget}` ({BUDGETS[budget].title}).", "", *lines])
 
 
@@ -206,11 +149,12 @@ BLOCKS = {
     **{
         f"improvement:{b}": (lambda b=b: render_improvement(shipped(b), b)) for b in SHIPPED_BUDGETS
     },
+    **curve_tables.BLOCKS,
 }
 """The blocks docs may embed, per shipped budget B (`quick`: Table 1 at 5000 updates / equal
 wall clock on QR; `converged`): `table1:B` (the table, the probability of improvement, the
 no-information values), `table1-only:B` (without the probability of improvement) and
-`improvement:B` (the probability of improvement alone)."""
+`improvement:B` (the probability of improvement alone); and `curve_tables.BLOCKS`."""
 
 
 def rewrite(text: str, where: str = "text") -> str:
