@@ -155,6 +155,8 @@ CURVES: dict[str, dict[str, tuple[str, ...]]] = {
             "four_rooms_pnp/shipped-s2",
             "vic-s0-minutes-scale-1.896",
             "vic-s0-minutes-scale-1.698",
+            "gcrl-s0-minutes-scale-1.698",
+            "gcrl-s0-minutes-scale-1.141",
         ),
         "mountain_car_probes.jsonl": (
             "coords48-100k-s0",

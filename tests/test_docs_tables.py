@@ -7,8 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from secli.run import tables
-from secli.run.records import read
+from secli.run import cells, curve_tables, tables
+from secli.run.bench_records import BENCH_SCHEMA_VERSION, BenchRecord
+from secli.run.records import EQ7, SCHEMA_VERSION, Record, read
 
 
 def test_every_docs_block_matches_the_records() -> None:
@@ -33,7 +34,18 @@ def test_every_block_renders_its_part() -> None:
         f"{kind}:{b}"
         for kind in ("table1", "table1-only", "improvement")
         for b in ("quick", "converged")
+    } | {"curves", "equal-compute", "budgets", "update-cost"} | {
+        f"versus:{m}" for m in ("vic", "gcrl", "rig", EQ7)
     }
+    rendered = {name: render() for name, render in tables.BLOCKS.items()}
+    assert "| mountain_car.yaml | skillset_empowerment_eq7 | 1 |" in rendered["curves"]
+    assert "`archive/qr_keypoint.jsonl#kp-nav-s0`" in rendered["curves"]
+    assert "| 0 | 9.08 (60000 updates, 29.0 min) |" in rendered["equal-compute"]
+    assert "| candidate | 198 | 16.2 |" in rendered["update-cost"]
+    assert "| qr_nav | `quick` | 1.40 (24200 updates) |" in rendered["versus:rig"]
+    assert "4.68, -0.36✗ (100000 updates); IQM 4.68 + 1 collapsed" in rendered[f"versus:{EQ7}"]
+    assert "| mountain_car | – | 5.05, 4.97, 4.79 (100000 updates)" in rendered["budgets"]
+    assert all("vic" not in line for line in rendered["versus:gcrl"].splitlines()[4:])
     full, table, poi = (
         tables.BLOCKS[f"{k}:quick"]() for k in ("table1", "table1-only", "improvement")
     )
@@ -83,7 +95,7 @@ def test_one_record_per_run_the_latest_checkpoint() -> None:
     curve = [dataclasses.replace(first, updates=u, mi_nats=m) for u, m in [(20, 2.0), (10, 1.0)]]
     tie = dataclasses.replace(first, updates=20, mi_nats=3.0)
     other_run = dataclasses.replace(first, run_dir="elsewhere", updates=5, mi_nats=0.5)
-    picked = tables.latest([*curve, tie, other_run])
+    picked = cells.latest([*curve, tie, other_run])
     assert sorted(r.mi_nats for r in picked) == [0.5, 3.0]
 
 
@@ -97,3 +109,118 @@ def test_write_then_check(tmp_path: Path, monkeypatch, capsys) -> None:
     assert tables.main(["--write"]) == 0 and "old" not in doc.read_text()
     assert tables.main(["--check"]) == 0
     assert "out of date: page.md" in capsys.readouterr().out
+
+
+def _record(**change) -> Record:
+    fields = dict(
+        version=SCHEMA_VERSION,
+        budget="curves",
+        domain="four_rooms_nav",
+        method="skillset_empowerment",
+        seed=0,
+        pipeline="four_rooms_nav.yaml",
+        overrides=[],
+        config=None,
+        config_hash=None,
+        updates=100,
+        train_wall_s=None,
+        eval={"samples": 8192, "repeats": 5, "seed": 0, "checkpoint_update": 100},
+        mi_nats=4.0,
+        mi_stderr=None,
+        per_repeat=None,
+        no_information_nats=-0.35,
+        run_dir="archive/x.jsonl#s0",
+        provenance={"machine": "m1"},
+        migrated_from="x.jsonl:1",
+    )
+    return Record(**{**fields, **change})
+
+
+def test_curves_rows_per_run_collapsed_marked_usual_samples() -> None:
+    runs = [
+        _record(updates=0, mi_nats=1.0),
+        _record(updates=100, mi_nats=4.0, train_wall_s=60.0),
+        _record(updates=200, mi_nats=5.0, train_wall_s=120.0),
+        _record(updates=200, mi_nats=9.9, eval={"samples": 32768, "repeats": 2}),
+        _record(seed=1, run_dir="archive/x.jsonl#s1", updates=100, mi_nats=-0.36),
+        _record(seed=1, run_dir="archive/x.jsonl#s1", updates=50, mi_nats=3.0, note="slow day"),
+    ]
+    text = curve_tables.render_curves(runs, "src.jsonl")
+    row0 = "| four_rooms_nav.yaml | skillset_empowerment | 0 | 1.00 |"
+    row0 += " 100 (1.0 min): 4.00 · 200 (2.0 min): **5.00** | 600 | 5.1 ± 0.3 |"
+    assert row0 in text
+    assert "| 1 | – | 50: 3.00 · 100: **-0.36✗** | – |" in text
+    assert "9.90" not in text  # a re-evaluation with other samples is not a curve point
+    assert "- `archive/x.jsonl#s1`: slow day" in text
+    assert text.index("| 0 |") < text.index("| 1 |")
+    assert "Machine: m1" in text and "`src.jsonl`" in text
+
+
+def test_versus_shows_every_seed_and_leaves_a_collapse_out_of_the_iqm() -> None:
+    def run(method: str, seed: int, mi: float) -> Record:
+        return _record(budget="converged", method=method, seed=seed, mi_nats=mi, run_dir=f"{seed}")
+
+    records = [run(EQ7, 0, 4.0), run(EQ7, 1, -0.4), run(EQ7, 2, 5.0)]
+    records += [run("skillset_empowerment", s, 6.0 + s) for s in range(3)]
+    text = curve_tables.render_versus({"converged": records}, EQ7)
+    [row] = [line for line in text.splitlines() if line.startswith("| four_rooms_nav |")]
+    assert "4.00, -0.40✗, 5.00 (100 updates); IQM 4.50 [4.00, 5.00] + 1 collapsed" in row
+    assert "6.00, 7.00, 8.00 (100 updates); IQM 7.00" in row
+    assert "| – / 5.1 ± 0.3 |" in row
+
+
+def test_budgets_falls_back_to_the_curves_last_checkpoint() -> None:
+    quick = [_record(budget="quick", domain="qr_nav", seed=s, run_dir=str(s)) for s in (1, 0)]
+    curve = [
+        _record(domain="qr_nav", updates=u, mi_nats=m, run_dir="c0")
+        for u, m in [(10, 1.0), (300, 3.5)]
+    ]
+    curve.append(_record(domain="qr_nav", seed=1, updates=200, mi_nats=-0.8, run_dir="c1"))
+    converged = [_record(budget="converged", seed=s, run_dir=str(s), mi_nats=6.0) for s in (0, 1)]
+    text = curve_tables.render_budgets(quick, converged, curve)
+    assert "| qr_nav | 4.00, 4.00 (100 updates); IQM 4.00" in text
+    assert "| 3.50, -0.80✗ (200–300 updates); IQM 3.50 + 1 collapsed | 3.5 ± 0.1 |" in text
+    assert "| four_rooms_nav | – | 6.00, 6.00 (100 updates)" in text
+
+
+def test_equal_compute_pairs_seeds_and_reevaluations() -> None:
+    curves = [_record(domain="four_rooms_pnp", updates=27, mi_nats=8.0, train_wall_s=600.0)]
+    equal = [
+        _record(domain="four_rooms_pnp", method=EQ7, updates=u, mi_nats=m, budget="equal")
+        for u, m in [(30, 8.5), (60, 9.0)]
+    ]
+    again = {"samples": 32768, "repeats": 2, "seed": 0, "checkpoint_update": 60}
+    equal.append(
+        _record(
+            domain="four_rooms_pnp",
+            method=EQ7,
+            updates=60,
+            mi_nats=-0.8,
+            run_dir="ck/0",
+            eval=again,
+        )
+    )
+    text = curve_tables.render_equal_compute(curves, equal)
+    row = "| 0 | 9.00 (60 updates) | 8.00 (27 updates, 10.0 min) | -0.80✗ (60 updates) | – |"
+    assert row in text and "32768 × 2 samples" in text
+
+
+def test_update_cost_cells() -> None:
+    row = BenchRecord(
+        version=BENCH_SCHEMA_VERSION,
+        domain="four_rooms_nav",
+        pipeline="p.yaml",
+        overrides=["method.batch=64"],
+        posterior="current",
+        num_params=198,
+        compile_s=None,
+        ms_per_update=9.07,
+        rollouts_per_s=2.8e6,
+        flops_per_update=2.8e8,
+        flops_per_s=3.0e10,
+        matmul_flops_per_s=2.0e11,
+        provenance={"machine": "m", "jax": "0.1"},
+    )
+    text = curve_tables.render_update_cost([row], "b.jsonl")
+    assert "| current | 198 | 9.1 | 2.8e+06 | 0.28 | 30.0 | 15% |" in text
+    assert "(200 GFLOP/s)" in text and "Machine: m, jax 0.1" in text
