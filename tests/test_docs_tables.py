@@ -138,11 +138,11 @@ def _record(**change) -> Record:
 
 def test_curves_rows_per_run_collapsed_marked_usual_samples() -> None:
     runs = [
+        _record(seed=1, run_dir="archive/x.jsonl#s1", updates=100, mi_nats=-0.36),
         _record(updates=0, mi_nats=1.0),
         _record(updates=100, mi_nats=4.0, train_wall_s=60.0),
         _record(updates=200, mi_nats=5.0, train_wall_s=120.0),
         _record(updates=200, mi_nats=9.9, eval={"samples": 32768, "repeats": 2}),
-        _record(seed=1, run_dir="archive/x.jsonl#s1", updates=100, mi_nats=-0.36),
         _record(seed=1, run_dir="archive/x.jsonl#s1", updates=50, mi_nats=3.0, note="slow day"),
     ]
     text = curve_tables.render_curves(runs, "src.jsonl")
@@ -199,6 +199,10 @@ def test_equal_compute_pairs_seeds_and_reevaluations() -> None:
             run_dir="ck/0",
             eval=again,
         )
+    )
+    fewer = {**again, "samples": 16384}
+    equal.append(
+        _record(domain="four_rooms_pnp", method=EQ7, updates=60, run_dir="ck/0", eval=fewer)
     )
     text = curve_tables.render_equal_compute(curves, equal)
     row = "| 0 | 9.00 (60 updates) | 8.00 (27 updates, 10.0 min) | -0.80✗ (60 updates) | – |"
