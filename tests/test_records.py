@@ -44,7 +44,7 @@ def make(**change) -> Record:
 
 
 def test_committed_record_files_exist_and_validate() -> None:
-    assert {p.stem for p in COMMITTED} >= {"quick", "converged"}
+    assert {p.stem for p in COMMITTED} >= {"quick", "converged", "curves", "equal_compute"}
     for path in COMMITTED:
         for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
             assert validate(json.loads(line)) == [], f"{path.name}:{i}"
