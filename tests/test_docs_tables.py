@@ -34,7 +34,7 @@ def test_every_block_renders_its_part() -> None:
         f"{kind}:{b}"
         for kind in ("table1", "table1-only", "improvement")
         for b in ("quick", "converged")
-    } | {"curves", "equal-compute", "budgets", "update-cost"} | {
+    } | {"curves", "equal-compute", "budgets", "pipelines", "update-cost"} | {
         f"versus:{m}" for m in ("vic", "gcrl", "rig", EQ7)
     }
     rendered = {name: render() for name, render in tables.BLOCKS.items()}
@@ -45,6 +45,8 @@ def test_every_block_renders_its_part() -> None:
     assert "| qr_nav | `quick` | 1.40 (24200 updates) |" in rendered["versus:rig"]
     assert "4.68, -0.36✗ (100000 updates); IQM 4.68 + 1 collapsed" in rendered[f"versus:{EQ7}"]
     assert "| mountain_car | – | 5.05, 4.97, 4.79 (100000 updates)" in rendered["budgets"]
+    row = "| `qr_nav.yaml` | 10150–19400 | 3.82, 3.83, 3.81 (seeds 0, 1, 2) | 20.0, 10.0, 10.0 |"
+    assert row in rendered["pipelines"] and "vic" not in rendered["pipelines"]
     assert all("vic" not in line for line in rendered["versus:gcrl"].splitlines()[4:])
     full, table, poi = (
         tables.BLOCKS[f"{k}:quick"]() for k in ("table1", "table1-only", "improvement")
@@ -228,3 +230,16 @@ def test_update_cost_cells() -> None:
     text = curve_tables.render_update_cost([row], "b.jsonl")
     assert "| current | 198 | 9.1 | 2.8e+06 | 0.28 | 30.0 | 15% |" in text
     assert "(200 GFLOP/s)" in text and "Machine: m, jax 0.1" in text
+
+
+def test_pipelines_rows_are_the_shipped_runs() -> None:
+    quick = [
+        _record(budget="quick", pipeline="a_quick.yaml", seed=s, run_dir=str(s)) for s in (1, 0)
+    ]
+    quick.append(_record(budget="quick", pipeline="a_quick.yaml", overrides=["x=1"], seed=2))
+    quick.append(_record(budget="quick", pipeline="vic_a.yaml", method="vic", seed=3))
+    curve = [_record(updates=u, mi_nats=m, train_wall_s=60.0 * u) for u, m in [(1, 1.0), (2, -0.5)]]
+    text = curve_tables.render_pipelines(quick, curve)
+    assert "| `a_quick.yaml` | 100 | 4.00, 4.00 (seeds 0, 1) | not recorded |" in text
+    assert "| `four_rooms_nav.yaml` | 2 | -0.50✗ (seeds 0) | 2.0 |" in text
+    assert "vic_a" not in text

@@ -6,6 +6,7 @@
   posteriors (four_rooms_pnp), per seed, and both re-evaluated with more samples.
 - `render_versus`: one method's Table 1 runs beside Skillset Empowerment's, per budget.
 - `render_budgets`: Skillset Empowerment at the Table 1 budget beside the shipped CPU pipelines.
+- `render_pipelines`: each Skillset Empowerment pipeline as shipped, per seed.
 - `render_update_cost`: `BenchRecord`s, the time and FLOPs of one update per policy size.
 
 Each shows every seed's value, marks a collapsed run (`cells.COLLAPSED`) and leaves it out of
@@ -204,6 +205,38 @@ def render_budgets(quick: list[Record], converged: list[Record], curves: list[Re
     return "\n".join(lines) + "\n"
 
 
+def render_pipelines(quick: list[Record], curves: list[Record]) -> str:
+    """Markdown: per Skillset Empowerment pipeline, its runs as shipped (the `quick` records
+    without overrides, the last checkpoint of each learning-curve run of `curves`): updates,
+    every seed's value, the training minutes where recorded."""
+    runs: dict[str, list[Record]] = defaultdict(list)
+    for r in sorted(quick, key=lambda r: r.seed):
+        if r.method == OURS and not r.overrides:
+            runs[r.pipeline].append(r)
+    for (_, method, _, _), points in _runs(curves).items():
+        if method == OURS:
+            runs[points[-1].pipeline].append(points[-1])
+    lines = [
+        "Held-out Ĩ(Z; S_n) in nats of each Skillset Empowerment pipeline as shipped, per seed"
+        " (latest checkpoint; training minutes where the run recorded them, compile included)."
+        f" {COLLAPSED}: collapsed. Records: `{SHOWN}/quick.jsonl`, `{SHOWN}/curves.jsonl`.",
+        "",
+        "| pipeline | updates | Ĩ, seeds | training minutes |",
+        "| --- | --- | --- | --- |",
+    ]
+    for pipeline, rs in runs.items():
+        steps = sorted({r.updates for r in rs})
+        span = f"{steps[0]}" if len(steps) == 1 else f"{steps[0]}–{steps[-1]}"
+        seeds = ", ".join(str(r.seed) for r in rs)
+        minutes = ", ".join(
+            "–" if r.train_wall_s is None else f"{r.train_wall_s / 60:.1f}" for r in rs
+        )
+        if all(r.train_wall_s is None for r in rs):
+            minutes = "not recorded"
+        lines.append(f"| `{pipeline}` | {span} | {per_seed(rs)} (seeds {seeds}) | {minutes} |")
+    return "\n".join(lines) + "\n"
+
+
 def render_update_cost(rows: list[BenchRecord], source: str) -> str:
     """Markdown: one row per timed configuration (posterior, |π|), in the records' order."""
     domains = ", ".join(sorted({r.domain for r in rows}))
@@ -240,6 +273,7 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "curves": lambda: render_curves(_read("curves"), f"{SHOWN}/curves.jsonl"),
     "equal-compute": lambda: render_equal_compute(_read("curves"), _read("equal_compute")),
     "budgets": lambda: render_budgets(_read("quick"), _read("converged"), _read("curves")),
+    "pipelines": lambda: render_pipelines(_read("quick"), _read("curves")),
     "update-cost": lambda: render_update_cost(
         bench_records.read(RECORDS / "bench" / "throughput.jsonl"),
         f"{SHOWN}/bench/throughput.jsonl",
@@ -250,4 +284,4 @@ BLOCKS: dict[str, Callable[[], str]] = {
     },
 }
 """The blocks docs may embed besides Table 1's: `curves`, `equal-compute`, `budgets`,
-`update-cost`, and `versus:M` for M in vic, gcrl, rig and the eq. 7 ablation."""
+`pipelines`, `update-cost`, and `versus:M` for M in vic, gcrl, rig and the eq. 7 ablation."""
