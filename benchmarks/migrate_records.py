@@ -188,8 +188,9 @@ _SEED = re.compile(r"-s(?P<seed>\d+)(?:-|$)")
 
 
 def _seed(line: dict) -> int:
-    """The training seed: the label's or run directory's `-sN` (a line with an eval protocol,
-    `samples`, keeps the evaluation's seed under `seed`), else `seed`."""
+    """The training seed: the label's or run directory's `-sN`, else `seed` (which some lines
+    with an eval protocol, `samples`, use for the evaluation's seed; `secli eval`'s output,
+    with a `checkpoint`, always does)."""
     match = _SEED.search(line.get("label") or Path(line.get("run_dir", "")).name)
     if match is None:
         return line["seed"]
@@ -257,7 +258,7 @@ def curve_record(budget: str, source: Path, i: int, line: dict, commit: str) -> 
         eval={
             "samples": line.get("samples"),
             "repeats": line.get("repeats"),
-            "seed": line.get("eval_seed", line["seed"] if "samples" in line else None),
+            "seed": line.get("eval_seed", line["seed"] if "checkpoint" in line else None),
             "checkpoint_update": line["update"],
         },
         mi_nats=line["mi_nats"],

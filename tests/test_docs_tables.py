@@ -143,8 +143,10 @@ def test_curves_rows_per_run_collapsed_marked_usual_samples() -> None:
         _record(seed=1, run_dir="archive/x.jsonl#s1", updates=100, mi_nats=-0.36),
         _record(updates=0, mi_nats=1.0),
         _record(updates=100, mi_nats=4.0, train_wall_s=60.0),
+        _record(updates=200, mi_nats=9.9, eval={"samples": 32768, "repeats": 2, "seed": 0}),
+        _record(updates=200, mi_nats=8.8, eval={"samples": 8192, "repeats": 5, "seed": 1}),
         _record(updates=200, mi_nats=5.0, train_wall_s=120.0),
-        _record(updates=200, mi_nats=9.9, eval={"samples": 32768, "repeats": 2}),
+        _record(updates=200, mi_nats=7.7, train_wall_s=130.0),
         _record(seed=1, run_dir="archive/x.jsonl#s1", updates=50, mi_nats=3.0, note="slow day"),
     ]
     text = curve_tables.render_curves(runs, "src.jsonl")
@@ -152,7 +154,8 @@ def test_curves_rows_per_run_collapsed_marked_usual_samples() -> None:
     row0 += " 100 (1.0 min): 4.00 · 200 (2.0 min): **5.00** | 600 | 5.1 ± 0.3 |"
     assert row0 in text
     assert "| 1 | – | 50: 3.00 · 100: **-0.36✗** | – |" in text
-    assert "9.90" not in text  # a re-evaluation with other samples is not a curve point
+    # a re-evaluation with other samples or another eval seed, or a second reading, is not
+    assert not {"9.90", "8.80", "7.70"} & set(text.replace("*", " ").split())
     assert "- `archive/x.jsonl#s1`: slow day" in text
     assert text.index("| 0 |") < text.index("| 1 |")
     assert "Machine: m1" in text and "`src.jsonl`" in text

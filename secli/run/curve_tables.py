@@ -33,17 +33,24 @@ NAMES = {OURS: "Skillset Empowerment", EQ7: "eq. 7 ablation", "vic": "VIC", "gcr
 NAMES |= {"rig": "RIG"}
 
 
+def _protocol(r: Record) -> tuple:
+    return r.eval["samples"], r.eval["seed"]
+
+
 def _runs(records: list[Record]) -> dict[tuple, list[Record]]:
-    """Each run's checkpoints (sorted by update), the runs in the paper's order.  Where a
-    checkpoint was scored more than once, the run's usual sample count wins, then the last
-    record written."""
+    """Each run's checkpoints (sorted by update), the runs in the paper's order: one protocol
+    per run, its usual (samples, eval seed); a checkpoint scored twice by it, its first
+    record."""
     runs: dict[tuple, list[Record]] = defaultdict(list)
     for r in sorted(records, key=lambda r: r.seed):
         runs[r.domain, r.method, r.seed, r.run_dir].append(r)
     out = {}
     for key, points in runs.items():
-        usual = Counter(p.eval["samples"] for p in points).most_common(1)[0][0]
-        by_update = {p.updates: p for p in points if p.eval["samples"] == usual}
+        usual = Counter(_protocol(p) for p in points).most_common(1)[0][0]
+        by_update: dict[int, Record] = {}
+        for p in points:
+            if _protocol(p) == usual:
+                by_update.setdefault(p.updates, p)
         out[key] = [by_update[u] for u in sorted(by_update)]
     return dict(
         sorted(out.items(), key=lambda kv: (order(kv[0][0], DOMAINS), order(kv[0][1], METHODS)))
@@ -153,7 +160,8 @@ def render_versus(tables: dict[str, list[Record]], method: str, other: str = OUR
     mean [95 % bootstrap interval] of the runs that did not collapse, the paper's figures."""
     a, b = NAMES.get(method, method), NAMES.get(other, other)
     lines = [
-        f"Held-out Ĩ(Z; S_n) in nats of {a} beside {b}, per seed (in seed order), with the"
+        f"Held-out Ĩ(Z; S_n) in nats of {'the ' * (method == EQ7)}{a} beside {b}, per seed"
+        " (in seed order), with the"
         " interquartile mean [95 % stratified-bootstrap interval] over the seeds that did"
         f" not collapse ({COLLAPSED}: collapsed, shown, not averaged). Records:"
         f" {', '.join(f'`{SHOWN}/{k}.jsonl`' for k in tables)}.",

@@ -40,7 +40,7 @@ class Record:
     """
 
     version: int
-    budget: str  # a named budget of `secli.run.reproduce.BUDGETS`, or a probe's name
+    budget: str  # a named budget of `secli.run.budgets.BUDGETS`, a probe's or a curve set's name
     domain: str  # env.id
     method: str  # method.id, or `EQ7`
     seed: int
