@@ -6,23 +6,27 @@
 For each checkpoint (default: every kept one) and each patience (validation checks of 250 steps
 without improvement before the fresh posterior stops; the shipped protocol uses 8), the run's
 evaluation protocol with `secli eval`'s key, so every setting sees the same samples and splits
-and only the stopping rule differs (patience 8 reproduces `secli eval RUN --step N`).  One JSON
-line per (checkpoint, patience).  Used in docs/decisions.md ("Evaluation").
+and only the stopping rule differs (patience 8 reproduces `secli eval RUN --step N`).  Prints,
+and with `--out` appends, one benchmark record (`secli.run.records.Record`, budget
+`eval_patience`, the patience and the evaluation's seconds in its `eval`) per (checkpoint,
+patience).  Used in docs/decisions.md ("Evaluation").
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import dataclasses
 import time
 from pathlib import Path
 
 import jax
 
-from secli.core.evaluate import evaluate
+from secli.core.evaluate import NO_INFORMATION_PER_DIM, evaluate
+from secli.run import records
 from secli.run.checkpoint import Checkpoints
 from secli.run.evaluate import eval_settings
-from secli.run.run_dir import CHECKPOINTS, load_skillset
+from secli.run.reproduce import record_of
+from secli.run.run_dir import CHECKPOINTS, CONFIG, load_skillset
 
 
 def main() -> None:
@@ -33,7 +37,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, nargs="+", help="checkpoints (default: every kept one)")
     ap.add_argument("--patience", type=int, nargs="+", default=[8, 24])
     ap.add_argument("--repeats", type=int, help="default: the run's eval.repeats")
-    ap.add_argument("--out", help="append one JSON line per (checkpoint, patience) here")
+    ap.add_argument("--out", type=Path, help="append one record per (checkpoint, patience) here")
     args = ap.parse_args()
     with Checkpoints(Path(args.run_dir) / CHECKPOINTS) as ckpt:
         kept = ckpt.steps()
@@ -54,20 +58,23 @@ def main() -> None:
                 hp.skill_dim,
                 base._replace(patience=patience),
             )
-            line = {
-                "run": str(args.run_dir),
+            result = {
                 "update": sk.update,
-                "patience": patience,
-                "mi_nats": round(r.mi_nats, 4),
-                "mi_stderr": round(r.mi_stderr, 4),
-                "per_repeat": [round(v, 4) for v in r.per_repeat],
                 "samples": base.samples,
-                "eval_s": round(time.perf_counter() - t0, 1),
+                "repeats": len(r.per_repeat),
+                "seed": 0,
+                "mi_nats": r.mi_nats,
+                "mi_stderr": r.mi_stderr,
+                "per_repeat": list(r.per_repeat),
+                "no_information_nats": NO_INFORMATION_PER_DIM * hp.skill_dim,
             }
-            print(json.dumps(line), flush=True)
+            sets = [f"eval.patience={patience}"]
+            record = record_of(Path(args.run_dir), "eval_patience", CONFIG, sets, result)
+            protocol = {**record.eval, "patience": patience, "eval_s": time.perf_counter() - t0}
+            record = dataclasses.replace(record, eval=protocol)
+            print(record.to_json(), flush=True)
             if args.out:
-                with open(args.out, "a") as f:
-                    f.write(json.dumps(line) + "\n")
+                records.append(args.out, record)
 
 
 if __name__ == "__main__":

@@ -173,7 +173,18 @@ def score(
     if not scored:
         protocol = [f"eval.samples={wanted[0]}", f"eval.repeats={wanted[1]}", "stages=[eval]"]
         scored = [_stage(load_pipeline(where / CONFIG, protocol), where)]
-    result = scored[-1]
+    return record_of(where, budget, pipeline, sets, scored[-1])
+
+
+def record_of(
+    where: Path, budget: str, pipeline: str, sets: list[str], result: dict[str, Any]
+) -> records.Record:
+    """The record of the evaluation `result` (an eval.jsonl line's keys: update, samples,
+    repeats, seed, mi_nats, mi_stderr, per_repeat, no_information_nats) of a checkpoint of
+    the run in `where`, with the run's config, its training wall clock up to that update and
+    this process's provenance."""
+    config = yaml.safe_load((where / CONFIG).read_text(encoding="utf-8"))
+    step = result["update"]
     wall = [r["wall_s"] for r in read_records(where / METRICS) if r["update"] <= step]
     prov = records.provenance()
     method = config["method"]["id"]
