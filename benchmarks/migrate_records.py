@@ -6,7 +6,8 @@ Reads `benchmarks/results/archive/table1_runs.jsonl` (the 5000-update table) and
 `benchmarks/results/archive/converged_runs.jsonl` (the converged table), and writes
 `benchmarks/results/records/quick.jsonl` and `records/converged.jsonl`; the learning curves the
 docs show (`CURVES`: one record per scored checkpoint, `run_dir` naming the archive file and the
-curve's label) into `records/curves.jsonl` and `records/equal_compute.jsonl`; and
+curve's label) into `records/curves.jsonl` and `records/equal_compute.jsonl`, and the further
+curves the figures draw into `records/figures.jsonl`; and
 `archive/throughput.json` into `records/bench/throughput.jsonl` (`BenchRecord`s).  The Table 1
 run files kept only the run directory, domain, method, seed, update and Ĩ, so a migrated record
 has no config, no per-repeat values and (mostly) no machine: `migrated_from` names the source
@@ -176,9 +177,20 @@ CURVES: dict[str, dict[str, tuple[str, ...]]] = {
     "equal_compute": {
         "cpu_pipelines.jsonl": ("current-60k-s0", "current-60k-s1", "current-60k-s2"),
     },
+    "figures": {
+        "baselines.jsonl": (
+            "four_rooms_nav/vic-s0",
+            "four_rooms_nav/gcrl-s0",
+            "four_rooms_pnp/gcrl-s0",
+        ),
+        "four_rooms_nav_20min.jsonl": ("decay80000-s0-idle",),
+        "cpu_pipelines.jsonl": ("mountain_car/shipped-s0",),
+        "mountain_car_probes.jsonl": ("converged-current-s0-k48",),
+    },
 }
 """Per records file (its `budget`), the archived curves it holds: archive file -> labels
-(`env/label` where one label names curves of several domains)."""
+(`env/label` where one label names curves of several domains).  `figures` holds the curves only
+`benchmarks/plot_curves.py` draws (no docs table renders them)."""
 REEVALUATIONS = {
     "equal_compute": ("four_rooms_pnp_eval_32768.jsonl", ("converged/", "current-60k")),
 }

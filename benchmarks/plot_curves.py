@@ -1,8 +1,10 @@
 """Learning-curve figures of the methods' pages (docs/methods/), drawn from committed records.
 
-Trains nothing: every point is a line of a `benchmarks/results/archive/*.jsonl` record (held-out
-Ĩ(Z; S_n) in nats by `secli eval`, 8192 samples on four rooms and mountain car, 16384 on QR),
-selected by its `label`.  Writes PNG files into `benchmarks/results/figures/`:
+Trains nothing: every point is a `Record` of `benchmarks/results/records/` (held-out
+Ĩ(Z; S_n) in nats by `secli eval`, 8192 samples on four rooms and mountain car, 16384 on QR):
+a curve is the run of `curves.jsonl`, `equal_compute.jsonl` or `figures.jsonl` whose `run_dir`
+ends in `#label`, one evaluation protocol per run (`curve_tables.runs_of`).  Writes PNG
+files into `benchmarks/results/figures/`:
 
     curves_skillset_empowerment.png   the shipped CPU pipelines, every seed recorded
     curves_eq7_ablation.png           eq. 16 (candidate posteriors) against eq. 7 (current)
@@ -10,21 +12,24 @@ selected by its `label`.  Writes PNG files into `benchmarks/results/figures/`:
     curves_gcrl.png                   GCRL against Skillset Empowerment by training minutes
     table1_qr.png                     per-seed Table 1 results on QR (RIG has no curve)
 
-Usage: python benchmarks/plot_curves.py [--results DIR] [--out DIR]
+Usage: python benchmarks/plot_curves.py [--records DIR] [--out DIR]
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import matplotlib
+
+from secli.run.curve_tables import runs_of
+from secli.run.records import EQ7, Record, read
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent
+CURVE_FILES = ("curves.jsonl", "equal_compute.jsonl", "figures.jsonl")
 PAPER = {  # Table 1 and §4.3 of the paper: Skillset Empowerment, mean ± std over 5 seeds
     "four_rooms_nav": (5.1, 0.3),
     "four_rooms_pnp": (8.7, 0.3),
@@ -36,26 +41,19 @@ SEED_COLOURS = ("tab:blue", "tab:orange", "tab:green")
 
 
 def curve(
-    results: Path, file: str, label: str, env: str | None = None, x: str = "update"
+    records: list[Record], label: str, domain: str | None = None, x: str = "update"
 ) -> tuple[list[float], list[float]]:
-    """(x, Ĩ) of one recorded run: its first 8192- or 16384-sample reading at each update.
+    """(x, Ĩ) of the one recorded run labelled `label` (of `domain`), one point per checkpoint.
 
-    x is `update` or `train_minutes`; rows re-scored with more samples or another eval seed
-    are left out, so one curve is one protocol."""
-    points: dict[int, tuple[float, float]] = {}
-    for line in (results / file).read_text().splitlines():
-        row = json.loads(line)
-        if row.get("label") != label or row.get("mi_nats") is None:
-            continue
-        if env is not None and row.get("env", env) != env:
-            continue
-        if row.get("samples") not in (None, 8192, 16384) or row.get("eval_seed") is not None:
-            continue
-        points.setdefault(row["update"], (row[x], row["mi_nats"]))
-    if not points:
-        raise SystemExit(f"plot_curves: no rows labelled {label!r} in {results / file}")
-    xs, ys = zip(*(points[u] for u in sorted(points)), strict=True)
-    return list(xs), list(ys)
+    x is `update` or `train_minutes` (the run's training wall clock in minutes)."""
+    mine = [r for r in records if r.run_dir.endswith(f"#{label}")]
+    found = runs_of([r for r in mine if domain is None or r.domain == domain])
+    if len(found) != 1:
+        raise SystemExit(f"plot_curves: {len(found)} runs labelled {label!r}, expected one")
+    [points] = found.values()
+    if x == "train_minutes":
+        return [p.train_wall_s / 60 for p in points], [p.mi_nats for p in points]
+    return [p.updates for p in points], [p.mi_nats for p in points]
 
 
 def paper_band(ax: plt.Axes, domain: str) -> None:
@@ -73,34 +71,22 @@ def finish(fig: plt.Figure, out: Path, name: str, sources: str) -> None:
     print(out / name)
 
 
-def skillset_empowerment(results: Path, out: Path) -> None:
+def skillset_empowerment(records: list[Record], folder: Path, out: Path) -> None:
     panels = [
-        ("four_rooms_nav.yaml", "four_rooms_nav", "four_rooms_nav_20min.jsonl", "phib1-s{}", None),
-        (
-            "four_rooms_pnp.yaml",
-            "four_rooms_pnp",
-            "cpu_pipelines.jsonl",
-            "shipped-s{}",
-            "four_rooms_pnp",
-        ),
-        (
-            "mountain_car.yaml",
-            "mountain_car",
-            "mountain_car_probes.jsonl",
-            "coords48-100k-s{}",
-            None,
-        ),
-        ("qr_nav.yaml (10 or 20 min)", "qr_nav", "qr_keypoint.jsonl", "kp-nav-s{}", None),
-        ("qr_pnp.yaml (30 min)", "qr_pnp", "qr_keypoint.jsonl", "kp-pnp-s{}", None),
+        ("four_rooms_nav.yaml", "four_rooms_nav", "phib1-s{}"),
+        ("four_rooms_pnp.yaml", "four_rooms_pnp", "shipped-s{}"),
+        ("mountain_car.yaml", "mountain_car", "coords48-100k-s{}"),
+        ("qr_nav.yaml (10 or 20 min)", "qr_nav", "kp-nav-s{}"),
+        ("qr_pnp.yaml (30 min)", "qr_pnp", "kp-pnp-s{}"),
     ]
     fig, axes = plt.subplots(1, 5, figsize=(17, 3.4))
-    for ax, (title, domain, file, label, env) in zip(axes, panels, strict=True):
+    for ax, (title, domain, label) in zip(axes, panels, strict=True):
         paper_band(ax, domain)
         for seed in range(3):
             name = label.format(seed)
             if domain == "qr_pnp" and seed == 0:
                 name = "kp-pnp-s0-train"
-            xs, ys = curve(results, file, name, env)
+            xs, ys = curve(records, name, domain)
             ax.plot(xs, ys, "o-", ms=3, color=SEED_COLOURS[seed], label=f"seed {seed}")
         ax.set(title=title, xlabel="update", ylabel="held-out Ĩ (nats)")
         ax.legend(fontsize=7, loc="lower right")
@@ -108,19 +94,18 @@ def skillset_empowerment(results: Path, out: Path) -> None:
         fig,
         out,
         "curves_skillset_empowerment.png",
-        "four_rooms_nav_20min.jsonl phib1-s*, cpu_pipelines.jsonl shipped-s*,"
-        " mountain_car_probes.jsonl coords48-100k-s*, qr_keypoint.jsonl kp-*",
+        "curves.jsonl #phib1-s*, #shipped-s*, #coords48-100k-s*, #kp-*",
     )
 
 
-def eq7_ablation(results: Path, out: Path) -> None:
+def eq7_ablation(records: list[Record], folder: Path, out: Path) -> None:
     fig, (pnp, car) = plt.subplots(1, 2, figsize=(11, 3.8))
     paper_band(pnp, "four_rooms_pnp")
     for seed in range(3):
         c = SEED_COLOURS[seed]
-        xs, ys = curve(results, "cpu_pipelines.jsonl", f"shipped-s{seed}", "four_rooms_pnp")
+        xs, ys = curve(records, f"shipped-s{seed}", "four_rooms_pnp")
         pnp.plot(xs, ys, "o-", ms=3, color=c, label=f"eq. 16, seed {seed}")
-        xs, ys = curve(results, "cpu_pipelines.jsonl", f"current-60k-s{seed}")
+        xs, ys = curve(records, f"current-60k-s{seed}")
         pnp.plot(xs, ys, "s--", ms=3, color=c, label=f"eq. 7, seed {seed}")
     pnp.set(
         title="four_rooms_pnp.yaml: eq. 7 trains 60 000 updates\n"
@@ -132,9 +117,9 @@ def eq7_ablation(results: Path, out: Path) -> None:
     paper_band(car, "mountain_car")
     for seed in range(2):
         c = SEED_COLOURS[seed]
-        xs, ys = curve(results, "mountain_car_probes.jsonl", f"coords48-100k-s{seed}")
+        xs, ys = curve(records, f"coords48-100k-s{seed}")
         car.plot(xs, ys, "o-", ms=3, color=c, label=f"eq. 16, seed {seed}")
-        xs, ys = curve(results, "mountain_car_probes.jsonl", f"converged-current-s{seed}-k48")
+        xs, ys = curve(records, f"converged-current-s{seed}-k48")
         car.plot(xs, ys, "s--", ms=3, color=c, label=f"eq. 7, seed {seed}")
     car.axhline(-0.353, color="k", lw=0.6, ls=":", label="no information (−0.35)")
     car.set(
@@ -148,51 +133,48 @@ def eq7_ablation(results: Path, out: Path) -> None:
         fig,
         out,
         "curves_eq7_ablation.png",
-        "cpu_pipelines.jsonl shipped-s*, current-60k-s*;"
-        " mountain_car_probes.jsonl coords48-100k-s*, converged-current-s*-k48",
+        "curves.jsonl #shipped-s*, #coords48-100k-s*, #converged-current-s1-k48;"
+        " equal_compute.jsonl #current-60k-s*; figures.jsonl #converged-current-s0-k48",
     )
 
 
-def _scaled(results: Path, file: str, label: str, scale: float, env: str | None = None):
+def _scaled(records: list[Record], label: str, scale: float, domain: str | None = None):
     """A wall-clock run's curve in minutes at the reference speed (its minutes / F)."""
-    xs, ys = curve(results, file, label, env, x="train_minutes")
+    xs, ys = curve(records, label, domain, x="train_minutes")
     return [x / scale for x in xs], ys
 
 
-def _final(results: Path, run_dir: str) -> float:
-    """Ĩ of one run of `converged_runs.jsonl` (a final reading, no curve)."""
-    for line in (results / "converged_runs.jsonl").read_text().splitlines():
-        row = json.loads(line)
-        if row["run_dir"] == run_dir:
-            return row["mi_nats"]
-    raise SystemExit(f"plot_curves: no run {run_dir} in {results / 'converged_runs.jsonl'}")
+def _final(folder: Path, run_dir: str) -> float:
+    """Ĩ of one run of `converged.jsonl` (a final reading, no curve)."""
+    for r in read(folder / "converged.jsonl"):
+        if r.run_dir == run_dir:
+            return r.mi_nats
+    raise SystemExit(f"plot_curves: no run {run_dir} in {folder / 'converged.jsonl'}")
 
 
-def vic(results: Path, out: Path) -> None:
+def vic(records: list[Record], folder: Path, out: Path) -> None:
     fig, axes = plt.subplots(1, 3, figsize=(14, 3.6))
     nav, pnp, car = axes
     paper_band(nav, "four_rooms_nav")
-    xs, ys = curve(results, "baselines.jsonl", "vic-s0", "four_rooms_nav", x="train_minutes")
+    xs, ys = curve(records, "vic-s0", "four_rooms_nav", x="train_minutes")
     nav.plot(xs, ys, "o-", ms=3, color="tab:red", label="VIC, seed 0")
-    xs, ys = curve(results, "four_rooms_nav_20min.jsonl", "decay80000-s0-idle", x="train_minutes")
+    xs, ys = curve(records, "decay80000-s0-idle", x="train_minutes")
     nav.plot(xs, ys, "o-", ms=3, color="tab:blue", label="SE, 80 000 updates, phi_bound 2, seed 0")
-    final = _final(results, "checkpoints/converged/vic_four_rooms_nav_quick-s0")
+    final = _final(folder, "checkpoints/converged/vic_four_rooms_nav_quick-s0")
     nav.plot([20], [final], "D", color="tab:red", label="VIC, seed 0, its 20-minute run")
     nav.set(title="four_rooms_nav, seed 0, alone", xlim=(-0.5, 21))
     paper_band(pnp, "four_rooms_pnp")
-    xs, ys = _scaled(results, "cpu_pipelines.jsonl", "vic-s0-minutes-scale-1.896", 1.896)
+    xs, ys = _scaled(records, "vic-s0-minutes-scale-1.896", 1.896)
     pnp.plot(xs, ys, "o-", ms=3, color="tab:red", label="VIC, seed 0 (minutes / 1.896)")
-    xs, ys = curve(
-        results, "cpu_pipelines.jsonl", "shipped-s0", "four_rooms_pnp", x="train_minutes"
-    )
+    xs, ys = curve(records, "shipped-s0", "four_rooms_pnp", x="train_minutes")
     pnp.plot(xs, ys, "o-", ms=3, color="tab:blue", label="Skillset Empowerment, seed 0")
     pnp.set(title="four_rooms_pnp: VIC quick pipeline, SE shipped")
     paper_band(car, "mountain_car")
-    xs, ys = _scaled(results, "cpu_pipelines.jsonl", "vic-s0-minutes-scale-1.698", 1.698)
+    xs, ys = _scaled(records, "vic-s0-minutes-scale-1.698", 1.698)
     car.plot(xs, ys, "o-", ms=3, color="tab:red", label="VIC, seed 0 (minutes / 1.698)")
-    xs, ys = curve(results, "cpu_pipelines.jsonl", "shipped-s0", "mountain_car", x="train_minutes")
+    xs, ys = curve(records, "shipped-s0", "mountain_car", x="train_minutes")
     car.plot(xs, ys, "o-", ms=3, color="tab:cyan", label="SE, every coordinate, 25 000 updates")
-    shipped = curve(results, "mountain_car_probes.jsonl", "coords48-100k-s0")[1][-1]
+    shipped = curve(records, "coords48-100k-s0")[1][-1]
     car.axhline(
         shipped, color="tab:blue", lw=1, ls="-.", label="SE shipped (k = 48), 100 000 updates"
     )
@@ -204,33 +186,31 @@ def vic(results: Path, out: Path) -> None:
         fig,
         out,
         "curves_vic.png",
-        "baselines.jsonl vic-s0, four_rooms_nav_20min.jsonl decay80000-s0-idle,"
-        " cpu_pipelines.jsonl vic-s0-minutes-scale-*, shipped-s0; converged_runs.jsonl",
+        "figures.jsonl #vic-s0, #decay80000-s0-idle, #shipped-s0 (mountain_car);"
+        " curves.jsonl #vic-s0-minutes-scale-*, #shipped-s0, #coords48-100k-s0; converged.jsonl",
     )
 
 
-def gcrl(results: Path, out: Path) -> None:
+def gcrl(records: list[Record], folder: Path, out: Path) -> None:
     fig, (nav, pnp) = plt.subplots(1, 2, figsize=(10, 3.6))
     paper_band(nav, "four_rooms_nav")
-    xs, ys = curve(results, "baselines.jsonl", "gcrl-s0", "four_rooms_nav", x="train_minutes")
+    xs, ys = curve(records, "gcrl-s0", "four_rooms_nav", x="train_minutes")
     nav.plot(xs, ys, "o-", ms=3, color="tab:purple", label="GCRL, seed 0, 5 min")
-    xs, ys = _scaled(results, "cpu_pipelines.jsonl", "gcrl-s0-minutes-scale-1.698", 1.698)
+    xs, ys = _scaled(records, "gcrl-s0-minutes-scale-1.698", 1.698)
     nav.plot(
         xs, ys, "s--", ms=3, color="tab:purple", label="GCRL, seed 0, 20 min (minutes / 1.698)"
     )
-    xs, ys = curve(results, "four_rooms_nav_20min.jsonl", "decay80000-s0-idle", x="train_minutes")
+    xs, ys = curve(records, "decay80000-s0-idle", x="train_minutes")
     nav.plot(xs, ys, "o-", ms=3, color="tab:blue", label="SE, 80 000 updates, phi_bound 2, seed 0")
     nav.set(title="four_rooms_nav")
     paper_band(pnp, "four_rooms_pnp")
-    xs, ys = curve(results, "baselines.jsonl", "gcrl-s0", "four_rooms_pnp", x="train_minutes")
+    xs, ys = curve(records, "gcrl-s0", "four_rooms_pnp", x="train_minutes")
     pnp.plot(xs, ys, "o-", ms=3, color="tab:purple", label="GCRL, seed 0, 5 min")
-    xs, ys = _scaled(results, "cpu_pipelines.jsonl", "gcrl-s0-minutes-scale-1.141", 1.141)
+    xs, ys = _scaled(records, "gcrl-s0-minutes-scale-1.141", 1.141)
     pnp.plot(
         xs, ys, "s--", ms=3, color="tab:purple", label="GCRL, seed 0, 30 min (minutes / 1.141)"
     )
-    xs, ys = curve(
-        results, "cpu_pipelines.jsonl", "shipped-s0", "four_rooms_pnp", x="train_minutes"
-    )
+    xs, ys = curve(records, "shipped-s0", "four_rooms_pnp", x="train_minutes")
     pnp.plot(xs, ys, "o-", ms=3, color="tab:blue", label="Skillset Empowerment, seed 0")
     pnp.set(title="four_rooms_pnp")
     for ax in (nav, pnp):
@@ -242,21 +222,21 @@ def gcrl(results: Path, out: Path) -> None:
         fig,
         out,
         "curves_gcrl.png",
-        "baselines.jsonl gcrl-s0, cpu_pipelines.jsonl gcrl-s0-minutes-scale-*, shipped-s0,"
-        " four_rooms_nav_20min.jsonl decay80000-s0-idle",
+        "figures.jsonl #gcrl-s0, #decay80000-s0-idle;"
+        " curves.jsonl #gcrl-s0-minutes-scale-*, #shipped-s0",
     )
 
 
-def table1_qr(results: Path, out: Path) -> None:
-    """Per-seed Table 1 results on QR from `table1_runs.jsonl` (one point per run)."""
-    methods = ["skillset_empowerment", "skillset_empowerment (current)", "vic", "rig"]
+def table1_qr(records: list[Record], folder: Path, out: Path) -> None:
+    """Per-seed Table 1 results on QR from `quick.jsonl` (one point per run)."""
+    methods = ["skillset_empowerment", EQ7, "vic", "rig"]
     names = ["Skillset\nEmpowerment", "eq. 7\nablation", "VIC", "RIG"]
     paper = {"qr_nav": [3.5, None, -0.4, -0.4], "qr_pnp": [6.0, None, -0.6, -2.6]}
-    rows = [json.loads(line) for line in (results / "table1_runs.jsonl").read_text().splitlines()]
+    rows = read(folder / "quick.jsonl")
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
     for ax, domain, budget in zip(axes, ("qr_nav", "qr_pnp"), ("10", "30"), strict=True):
         for i, method in enumerate(methods):
-            ys = [r["mi_nats"] for r in rows if r["domain"] == domain and r["method"] == method]
+            ys = [r.mi_nats for r in rows if r.domain == domain and r.method == method]
             ours = "ours, one per seed" if i == 0 else None
             ax.plot([i] * len(ys), ys, "o", color="tab:blue", label=ours)
             if paper[domain][i] is not None:
@@ -265,17 +245,28 @@ def table1_qr(results: Path, out: Path) -> None:
         ax.set_xticks(range(len(methods)), names)
         ax.set(title=f"{domain}: {budget} minutes of training per run", ylabel="held-out Ĩ (nats)")
         ax.legend(fontsize=6, loc="lower left")
-    finish(fig, out, "table1_qr.png", "table1_runs.jsonl (the Table 1 budget on QR)")
+    finish(fig, out, "table1_qr.png", "quick.jsonl (the Table 1 budget on QR)")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--results", type=Path, default=ROOT / "results" / "archive")
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "figures")
+    parser.add_argument(
+        "--records",
+        type=Path,
+        default=ROOT / "results" / "records",
+        help="the records folder to draw from (default: the shipped benchmarks/results/records)",
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=ROOT / "results" / "figures",
+        help="where the PNG files go (default: benchmarks/results/figures)",
+    )
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
+    curves = [r for name in CURVE_FILES for r in read(args.records / name)]
     for draw in (skillset_empowerment, eq7_ablation, vic, gcrl, table1_qr):
-        draw(args.results, args.out)
+        draw(curves, args.records, args.out)
 
 
 if __name__ == "__main__":

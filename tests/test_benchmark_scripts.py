@@ -40,3 +40,20 @@ def test_shell_probe_answers_help() -> None:
     script = BENCHMARKS / "probes" / "qr_keypoint.sh"
     done = subprocess.run(["bash", str(script), "--help"], capture_output=True, text=True)
     assert done.returncode == 0 and "qr_keypoint.sh OUT" in done.stdout
+
+
+def test_plot_curves_draws_every_figure_from_the_shipped_records(tmp_path: Path) -> None:
+    """Every figure's curves are in the records (plot_curves reads nothing else)."""
+    done = subprocess.run(
+        [sys.executable, str(BENCHMARKS / "plot_curves.py"), "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    assert "archive" not in (BENCHMARKS / "plot_curves.py").read_text(encoding="utf-8")
+    names = {p.name for p in tmp_path.glob("*.png")}
+    assert names == {p.name for p in (BENCHMARKS / "results" / "figures").glob("curves_*.png")} | {
+        "table1_qr.png"
+    }
+    assert all(p.stat().st_size > 10_000 for p in tmp_path.glob("*.png"))

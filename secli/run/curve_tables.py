@@ -37,7 +37,7 @@ def _protocol(r: Record) -> tuple:
     return r.eval["samples"], r.eval["seed"]
 
 
-def _runs(records: list[Record]) -> dict[tuple, list[Record]]:
+def runs_of(records: list[Record]) -> dict[tuple, list[Record]]:
     """Each run's checkpoints (sorted by update), the runs in the paper's order: one protocol
     per run, its usual (samples, eval seed); a checkpoint scored twice by it, its first
     record."""
@@ -76,7 +76,7 @@ def render_curves(records: list[Record], source: str) -> str:
         "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     notes = []
-    for (domain, method, seed, run_dir), points in _runs(records).items():
+    for (domain, method, seed, run_dir), points in runs_of(records).items():
         start = [p for p in points if p.updates == 0]
         trained = [p for p in points if p.updates > 0]
         marks = [_point(p) for p in trained]
@@ -100,7 +100,7 @@ def _final(records: list[Record], domain: str, method: str) -> dict[int, Record]
     """Per seed, the last checkpoint of the learning-curve run of (`domain`, `method`)."""
     return {
         seed: points[-1]
-        for (d, m, seed, _), points in _runs(records).items()
+        for (d, m, seed, _), points in runs_of(records).items()
         if d == domain and m == method
     }
 
@@ -221,7 +221,7 @@ def render_pipelines(quick: list[Record], curves: list[Record]) -> str:
     for r in sorted(quick, key=lambda r: r.seed):
         if r.method == OURS and not r.overrides:
             runs[r.pipeline].append(r)
-    for (_, method, _, _), points in _runs(curves).items():
+    for (_, method, _, _), points in runs_of(curves).items():
         if method == OURS:
             runs[points[-1].pipeline].append(points[-1])
     lines = [
