@@ -7,13 +7,14 @@ Reads `benchmarks/results/archive/table1_runs.jsonl` (the 5000-update table) and
 `benchmarks/results/records/quick.jsonl` and `records/converged.jsonl`; the learning curves the
 docs show (`CURVES`: one record per scored checkpoint, `run_dir` naming the archive file and the
 curve's label) into `records/curves.jsonl` and `records/equal_compute.jsonl`, and the further
-curves the figures draw into `records/figures.jsonl`; and
-`archive/throughput.json` into `records/bench/throughput.jsonl` (`BenchRecord`s).  The Table 1
-run files kept only the run directory, domain, method, seed, update and Ĩ, so a migrated record
-has no config, no per-repeat values and (mostly) no machine: `migrated_from` names the source
-line, the pipeline and overrides are those the old harness (`table1.py` BUDGETS) gave that run
-directory name, and `provenance.recorded_in` is the commit that added the line (`git blame`).
-A curve point keeps what its line recorded (machine, jax, training minutes, samples) and None
+curves the figures draw into `records/figures.jsonl`; `archive/throughput.json` into
+`records/bench/throughput.jsonl` (`BenchRecord`s); and the action-noise and coverage probes'
+outputs (`PROBES`) into `records/probes/` (`ProbeRecord`s).  The Table 1 run files kept only
+the run directory, domain, method, seed, update and Ĩ, so a migrated record has no config, no
+per-repeat values and (mostly) no machine: `migrated_from` names the source line, the pipeline
+and overrides are those the old harness (`table1.py` BUDGETS) gave that run directory name,
+and `provenance.recorded_in` is the commit that added the line (`git blame`).  A curve point
+or probe line keeps what its line recorded (machine, jax, training minutes, samples) and None
 for the rest.  `--check` compares instead of writing (exit 1 on a difference; `recorded_in`
 aside).  Files it does not
 read stay in `archive/` (see its README.md).
@@ -31,7 +32,8 @@ import sys
 from pathlib import Path
 
 from secli.run.bench_records import BENCH_SCHEMA_VERSION, BenchRecord
-from secli.run.paper import OURS
+from secli.run.paper import DOMAINS, OURS
+from secli.run.probe_records import PROBE_SCHEMA_VERSION, ProbeRecord
 from secli.run.records import EQ7, SCHEMA_VERSION, Record
 
 ROOT = Path(__file__).parents[1]
@@ -340,6 +342,58 @@ def migrate_throughput() -> list[BenchRecord]:
     ]
 
 
+PROBES = {
+    "action_noise": ("mountain_car_action_noise.jsonl", "qr_action_noise.jsonl"),
+    "coverage": ("mountain_car_coverage.jsonl",),
+}
+"""Per probe (records/probes/<probe>.jsonl), the archive files of its earlier outputs."""
+_PARAMS = {
+    "action_noise": ("sigma0", "trained_sigma0", "samples"),
+    "coverage": ("samples", "bins", "reach_sigmas"),
+}
+"""The keys of an archived probe line that are what the probe was asked (the rest it measured,
+`run_dir` and `update` aside)."""
+
+
+def _run_of(run_dir: str) -> tuple[str, str, int | None]:
+    """(domain, method, seed) a probed run directory's name gives: `<domain>[-...][-sN]`."""
+    name = Path(run_dir).name
+    [domain] = [d for d in DOMAINS if name == d or name.startswith(f"{d}-")]
+    seed = _SEED.search(name)
+    method = EQ7 if "-current" in name else OURS
+    return domain, method, None if seed is None else int(seed["seed"])
+
+
+def migrate_probes(probe: str) -> list[ProbeRecord]:
+    """The archived outputs of `probe` as `ProbeRecord`s, in file and line order."""
+    out = []
+    for name in PROBES[probe]:
+        source = ARCHIVE / name
+        commits = blame(source)
+        for i, text in enumerate(source.read_text(encoding="utf-8").splitlines()):
+            line = json.loads(text)
+            domain, method, seed = _run_of(line["run_dir"])
+            skip = {"run_dir", "update", *_PARAMS[probe]}
+            out.append(
+                ProbeRecord(
+                    version=PROBE_SCHEMA_VERSION,
+                    probe=probe,
+                    domain=domain,
+                    method=method,
+                    seed=seed,
+                    run_dir=line["run_dir"],
+                    updates=line["update"],
+                    config=None,
+                    config_hash=None,
+                    params={k: line[k] for k in _PARAMS[probe] if k in line},
+                    measures={k: v for k, v in line.items() if k not in skip},
+                    provenance=_provenance(line, commits[i]),
+                    migrated_from=f"benchmarks/results/archive/{name}:{i + 1}",
+                )
+            )
+    return out
+
+
 def _comparable(text: str) -> list[dict]:
     """The records of `text` without `provenance.recorded_in`, which a history rewrite (a
     squash or rebase) changes."""
@@ -357,6 +411,7 @@ def main() -> None:
     outputs = {RECORDS / f"{b}.jsonl": migrate(b, ARCHIVE / name) for b, name in SOURCES.items()}
     outputs |= {RECORDS / f"{b}.jsonl": migrate_curves(b) for b in CURVES}
     outputs[RECORDS / "bench" / "throughput.jsonl"] = migrate_throughput()
+    outputs |= {RECORDS / "probes" / f"{p}.jsonl": migrate_probes(p) for p in PROBES}
     for out, rows in outputs.items():
         text = "".join(json.dumps(dataclasses.asdict(r)) + "\n" for r in rows)
         if args.check:

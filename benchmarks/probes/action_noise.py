@@ -8,22 +8,24 @@ underlying state where it is discrete (integer cells; null elsewhere), the withi
 each underlying-state dimension as a fraction of its spread over all skills, and the shipped
 held-out Ĩ (`secli eval`'s protocol, `--eval-repeats` repeats of eval.samples, default one) of
 the same skillset rolled out with that σ0.  The run is trained and scored at its pipeline's σ0;
-the others show what the noise takes.  Used in docs/decisions.md ("Image domains", "Mountain
-car").
+the others show what the noise takes.  Prints, and with `--out` appends, one probe record
+(`secli.run.probe_records.ProbeRecord`, probe `action_noise`) per σ0.  Used in
+docs/decisions.md ("Image domains", "Mountain car").
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 from collections import Counter
+from pathlib import Path
 
 import jax
 import numpy as np
 
 from secli.core.evaluate import evaluate, sample_skillset
+from secli.run import probe_records
 from secli.run.evaluate import eval_settings
-from secli.run.run_dir import load_skillset
+from secli.run.run_dir import CONFIG, load_skillset
 
 
 def conditional_entropy(states: np.ndarray) -> float:
@@ -50,10 +52,10 @@ def main() -> None:
     )
     ap.add_argument("run_dir")
     ap.add_argument("--sigma0", type=float, nargs="+", default=[0.1, 0.05, 0.0])
-    ap.add_argument("--skills", type=int, default=1024)
-    ap.add_argument("--repeats", type=int, default=16)
+    ap.add_argument("--skills", type=int, default=1024, help="fixed skills rolled out")
+    ap.add_argument("--repeats", type=int, default=16, help="rollouts of each skill")
     ap.add_argument("--eval-repeats", type=int, default=1, help="repeats of the held-out Ĩ")
-    ap.add_argument("--out", help="append one JSON line per σ0 here")
+    ap.add_argument("--out", type=Path, help="append one probe record per σ0 here")
     args = ap.parse_args()
     sk = load_skillset(args.run_dir)
     hp, env, params = sk.cfg.method, sk.compiled.env, sk.compiled.env_params
@@ -87,22 +89,27 @@ def main() -> None:
             hp.skill_dim,
             settings,
         )
-        line = {
-            "run_dir": str(args.run_dir),
-            "update": sk.update,
-            "trained_sigma0": hp.sigma0,
+        asked = {
             "sigma0": sigma0,
+            "trained_sigma0": hp.sigma0,
+            "skills": args.skills,
+            "repeats": args.repeats,
+            "eval_repeats": args.eval_repeats,
+            "samples": sk.cfg.eval.samples,
+        }
+        measures = {
             "h_sn_given_z_nats": h,
             "relative_spread": relative_spread(states),
             "mi_nats": round(r.mi_nats, 4),
             "per_repeat": [round(v, 4) for v in r.per_repeat],
             "mi_underlying_nats": round(r.mi_underlying_nats, 4),
-            "samples": sk.cfg.eval.samples,
         }
-        print(json.dumps(line), flush=True)
+        record = probe_records.probe_record(
+            sk.run_dir, CONFIG, "action_noise", sk.update, asked, measures
+        )
+        print(record.to_json(), flush=True)
         if args.out:
-            with open(args.out, "a", encoding="utf-8") as f:
-                f.write(json.dumps(line) + "\n")
+            probe_records.append(args.out, record)
 
 
 if __name__ == "__main__":

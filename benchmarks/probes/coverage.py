@@ -8,20 +8,22 @@ ignore the state, N(0, σ²) per step and dimension (clipped by the env) at σ =
 grid of `--bins` cells per dimension over the reachable set's bounding box; the script prints
 the cells each occupies, the fraction of reachable cells the skillset reaches, and each set's
 plug-in entropy on the grid (nats).  For low-dimensional continuous states (mountain car,
-four rooms); one JSON line, appended to --out if given.
+four rooms).  Prints, and with `--out` appends, one probe record
+(`secli.run.probe_records.ProbeRecord`, probe `coverage`).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from secli.core.evaluate import sample_skillset
-from secli.run.run_dir import load_skillset
+from secli.run import probe_records
+from secli.run.run_dir import CONFIG, load_skillset
 
 REACH_SIGMAS = (0.5, 10.0)
 
@@ -45,9 +47,9 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     ap.add_argument("run_dir")
-    ap.add_argument("--samples", type=int, default=65536)
-    ap.add_argument("--bins", type=int, default=30)
-    ap.add_argument("--out", help="append the JSON line here")
+    ap.add_argument("--samples", type=int, default=65536, help="skills and reach rollouts each")
+    ap.add_argument("--bins", type=int, default=30, help="grid cells per state dimension")
+    ap.add_argument("--out", type=Path, help="append the probe record here")
     args = ap.parse_args()
     sk = load_skillset(args.run_dir)
     hp, env, params = sk.cfg.method, sk.compiled.env, sk.compiled.env_params
@@ -84,12 +86,8 @@ def main() -> None:
     skill_cells = grid_cells(skills, low, high, args.bins)
     reach_cells = grid_cells(reach, low, high, args.bins)
     reachable = np.unique(reach_cells)
-    line = {
-        "run_dir": str(args.run_dir),
-        "update": sk.update,
-        "samples": args.samples,
-        "bins": args.bins,
-        "reach_sigmas": list(REACH_SIGMAS),
+    asked = {"samples": args.samples, "bins": args.bins, "reach_sigmas": list(REACH_SIGMAS)}
+    measures = {
         "box_low": low.round(4).tolist(),
         "box_high": high.round(4).tolist(),
         "reachable_cells": int(reachable.size),
@@ -99,10 +97,10 @@ def main() -> None:
         "reachable_entropy_nats": round(plugin_entropy(reach_cells), 4),
         "log_reachable_cells": round(float(np.log(reachable.size)), 4),
     }
-    print(json.dumps(line), flush=True)
+    record = probe_records.probe_record(sk.run_dir, CONFIG, "coverage", sk.update, asked, measures)
+    print(record.to_json(), flush=True)
     if args.out:
-        with open(args.out, "a", encoding="utf-8") as f:
-            f.write(json.dumps(line) + "\n")
+        probe_records.append(args.out, record)
 
 
 if __name__ == "__main__":

@@ -160,6 +160,12 @@ def append(path: Path, record: Record) -> None:
     problems = validate(dataclasses.asdict(record))
     if problems:
         raise ValueError(f"invalid record: {'; '.join(problems)}")
+    append_line(path, record.to_json())
+
+
+def append_line(path: Path, line: str) -> None:
+    """Append the JSON text `line` and a newline to `path` (created with its folder), flushed
+    to disk, after dropping a last line cut short by a crash."""
     path.parent.mkdir(parents=True, exist_ok=True)
     if path.is_file():
         data = path.read_bytes()
@@ -167,7 +173,7 @@ def append(path: Path, record: Record) -> None:
             with path.open("r+b") as f:
                 f.truncate(data.rfind(b"\n") + 1)
     with path.open("a", encoding="utf-8") as f:
-        f.write(record.to_json() + "\n")
+        f.write(line + "\n")
         f.flush()
         os.fsync(f.fileno())
 

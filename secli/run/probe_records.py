@@ -1,0 +1,152 @@
+"""The probe record: one diagnostic measurement of one trained run's checkpoint.
+
+One `ProbeRecord` per JSON line of `benchmarks/results/records/probes/*.jsonl` (`read`,
+`append`, `validate`), written by the probes that measure more than a held-out Ĩ
+(`benchmarks/probes/action_noise.py`: conditional entropies and within-skill spreads per
+action-noise level; `coverage.py`: the fraction of reachable cells the skills end in).  A
+sibling of `records.Record` rather than a field on it: a coverage measurement has no Ĩ, no
+no-information value and no evaluation protocol, which `Record` requires of every line.
+Nothing here imports JAX at module level (`probe_record` calls `records.provenance`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from secli.errors import UserError
+from secli.run import records
+from secli.run.records import EQ7, config_hash
+
+PROBE_SCHEMA_VERSION = 1
+
+
+@dataclasses.dataclass(frozen=True)
+class ProbeRecord:
+    """One probe's measurement of one checkpoint (see the module docstring).
+
+    `params` is what the probe was asked (e.g. `sigma0`, `samples`, `bins`), `measures` what it
+    measured: numbers, lists of numbers or null (entropies in nats, fractions in [0, 1]).
+    `config` / `config_hash` are the probed run's resolved config and its sha256, None only for
+    a record migrated from a file that did not keep them (`migrated_from` names it).
+    """
+
+    version: int
+    probe: str  # the probe script's stem: action_noise, coverage
+    domain: str  # env.id
+    method: str  # method.id, or `records.EQ7`
+    seed: int | None  # the probed run's training seed
+    run_dir: str
+    updates: int  # updates done at the probed checkpoint
+    config: dict[str, Any] | None
+    config_hash: str | None
+    params: dict[str, Any]
+    measures: dict[str, Any]
+    provenance: dict[str, Any]  # `records.PROVENANCE_KEYS` (None where unknown) and `time`
+    migrated_from: str | None = None
+    note: str = ""
+
+    def to_json(self) -> str:
+        return json.dumps(dataclasses.asdict(self))
+
+
+_TYPES: dict[str, tuple[type, ...]] = {
+    "version": (int,),
+    "probe": (str,),
+    "domain": (str,),
+    "method": (str,),
+    "seed": (int, type(None)),
+    "run_dir": (str,),
+    "updates": (int,),
+    "config": (dict, type(None)),
+    "config_hash": (str, type(None)),
+    "params": (dict,),
+    "measures": (dict,),
+    "provenance": (dict,),
+    "migrated_from": (str, type(None)),
+    "note": (str,),
+}
+_OPTIONAL = {"migrated_from", "note"}
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def validate(data: Any) -> list[str]:
+    """The problems of one decoded line (empty if it is a valid `ProbeRecord`)."""
+    if not isinstance(data, dict):
+        return [f"not a JSON object: {type(data).__name__}"]
+    problems = [f"missing field {k!r}" for k in _TYPES if k not in data and k not in _OPTIONAL]
+    problems += [f"unknown field {k!r}" for k in data if k not in _TYPES]
+    for key, types in _TYPES.items():
+        if key in data and (not isinstance(data[key], types) or isinstance(data[key], bool)):
+            problems.append(f"{key}: {type(data[key]).__name__}")
+    if problems:
+        return problems
+    if data["version"] != PROBE_SCHEMA_VERSION:
+        problems.append(f"version {data['version']}, this secli reads {PROBE_SCHEMA_VERSION}")
+    if data["config"] is None and data.get("migrated_from") is None:
+        problems.append("config is null: only a migrated record may lack its config")
+    if data["config"] is not None and data["config_hash"] != config_hash(data["config"]):
+        problems.append("config_hash is not the sha256 of config")
+    if not data["measures"]:
+        problems.append("measures is empty")
+    for key, v in data["measures"].items():
+        if not (v is None or _is_number(v) or (isinstance(v, list) and all(map(_is_number, v)))):
+            problems.append(f"measures.{key}: not a number, a list of numbers or null")
+    keys = records.PROVENANCE_KEYS
+    problems += [f"provenance lacks {k!r}" for k in keys if k not in data["provenance"]]
+    return problems
+
+
+def read(path: Path) -> list[ProbeRecord]:
+    """Every record of the JSON-lines file `path`; a `UserError` naming the line of a bad one."""
+    out = []
+    for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+        try:
+            data = json.loads(line)
+        except json.JSONDecodeError:
+            raise UserError(f"{path}:{i}: not JSON; delete or repair the line") from None
+        problems = validate(data)
+        if problems:
+            raise UserError(f"{path}:{i}: not a secli probe record: {'; '.join(problems[:3])}")
+        out.append(ProbeRecord(**data))
+    return out
+
+
+def append(path: Path, record: ProbeRecord) -> None:
+    """Append `record` to `path` as one flushed line (`records.append_line`)."""
+    problems = validate(dataclasses.asdict(record))
+    if problems:
+        raise ValueError(f"invalid probe record: {'; '.join(problems)}")
+    records.append_line(path, record.to_json())
+
+
+def probe_record(
+    run_dir: Path, config_file: str, probe: str, updates: int, params: dict, measures: dict
+) -> ProbeRecord:
+    """The record of `measures` (taken with `params`) of checkpoint `updates` of the run in
+    `run_dir`, with its resolved config (`config_file` in it) and this process's provenance."""
+    config = yaml.safe_load((Path(run_dir) / config_file).read_text(encoding="utf-8"))
+    method = config["method"]["id"]
+    if method == "skillset_empowerment" and config["method"].get("posterior") == "current":
+        method = EQ7
+    return ProbeRecord(
+        version=PROBE_SCHEMA_VERSION,
+        probe=probe,
+        domain=config["env"]["id"],
+        method=method,
+        seed=config["seed"],
+        run_dir=str(run_dir),
+        updates=updates,
+        config=config,
+        config_hash=config_hash(config),
+        params=params,
+        measures=measures,
+        provenance=records.provenance(),
+    )
