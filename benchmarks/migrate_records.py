@@ -11,7 +11,8 @@ curves the figures draw into `records/figures.jsonl`; `archive/throughput.json` 
 `records/bench/throughput.jsonl` (`BenchRecord`s); and the action-noise and coverage probes'
 outputs (`PROBES`) into `records/probes/` (`ProbeRecord`s).  The Table 1 run files kept only
 the run directory, domain, method, seed, update and Ĩ, so a migrated record has no config, no
-per-repeat values and (mostly) no machine: `migrated_from` names the source line, the pipeline
+per-repeat values and (mostly) no machine (kept where the line, or the archived curve its
+`source` names, records one): `migrated_from` names the source line, the pipeline
 and overrides are those the old harness (`table1.py` BUDGETS) gave that run directory name,
 and `provenance.recorded_in` is the commit that added the line (`git blame`).  A curve point
 or probe line keeps what its line recorded (machine, jax, training minutes, samples) and None
@@ -96,6 +97,20 @@ def blame(path: Path) -> list[str]:
     return [row.split()[0].lstrip("^") for row in out.splitlines()]
 
 
+_SOURCE = re.compile(r"^(?P<file>[\w.]+\.jsonl) label (?P<label>[\w.-]+):")
+
+
+def _source_machine(note: str) -> str | None:
+    """The machine the archived curve a run line's `source` names (`<file> label <label>: ...`)
+    recorded, if all its lines name the same one; None otherwise (never a guess)."""
+    match = _SOURCE.match(note)
+    if match is None:
+        return None
+    rows = [json.loads(t) for t in (ARCHIVE / match["file"]).read_text().splitlines()]
+    named = {r.get("machine") for r in rows if r.get("label") == match["label"]}
+    return named.pop() if len(named) == 1 else None  # {None}: the curve named none
+
+
 def migrate(budget: str, source: Path, blame_lines: bool = True) -> list[Record]:
     """The records of one old run file, in its line order (`recorded_in` None without
     `blame_lines`)."""
@@ -108,6 +123,7 @@ def migrate(budget: str, source: Path, blame_lines: bool = True) -> list[Record]
         method = EQ7 if line["method"].endswith("(current)") else line["method"]
         note = line.get("source", "")
         repeats = 5 if "8192 x 5" in note else None
+        machine = line.get("machine") or _source_machine(note)
         records.append(
             Record(
                 version=SCHEMA_VERSION,
@@ -137,8 +153,8 @@ def migrate(budget: str, source: Path, blame_lines: bool = True) -> list[Record]
                     "git_commit": None,
                     "jax": None,
                     "jaxlib": None,
-                    "device": "cpu" if "machine" in line else None,
-                    "machine": line.get("machine"),
+                    "device": "cpu" if machine else None,
+                    "machine": machine,
                     "time": None,
                     "recorded_in": commits[i],
                 },

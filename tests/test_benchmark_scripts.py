@@ -15,7 +15,8 @@ SCRIPTS = sorted([*BENCHMARKS.glob("*.py"), *BENCHMARKS.glob("probes/*.py")])
 
 def test_the_scripts_are_where_the_index_says() -> None:
     index = (BENCHMARKS / "probes" / "README.md").read_text(encoding="utf-8")
-    for path in [*BENCHMARKS.glob("probes/*.py"), *BENCHMARKS.glob("probes/*.sh")]:
+    assert not [*BENCHMARKS.glob("probes/*.sh")], "a probe is a python script over the driver"
+    for path in BENCHMARKS.glob("probes/*.py"):
         assert f"`{path.name}`" in index, f"{path.name} is not in benchmarks/probes/README.md"
     assert {p.name for p in BENCHMARKS.glob("*.py")} == {
         "checkpoint_curve.py",
@@ -34,12 +35,6 @@ def test_script_answers_help(script: Path, monkeypatch, capsys) -> None:
     assert done.value.code in (0, None)
     out = capsys.readouterr().out
     assert "usage:" in out.lower() and "--help" in out
-
-
-def test_shell_probe_answers_help() -> None:
-    script = BENCHMARKS / "probes" / "qr_keypoint.sh"
-    done = subprocess.run(["bash", str(script), "--help"], capture_output=True, text=True)
-    assert done.returncode == 0 and "qr_keypoint.sh OUT" in done.stdout
 
 
 def test_plot_curves_draws_every_figure_from_the_shipped_records(tmp_path: Path) -> None:

@@ -113,3 +113,19 @@ def test_migration_reproduces_the_committed_records() -> None:
 
 def test_git_commit_outside_a_checkout_is_none(tmp_path: Path) -> None:
     assert records.git_commit(tmp_path) is None
+
+
+def test_a_migrated_run_carries_the_machine_its_source_curve_names() -> None:
+    """A converged run whose `source` is an archived curve (`<file> label <label>: ...`) keeps
+    that curve's machine; a run whose source names none stays without one (never a guess)."""
+    rows = read(ROOT / "benchmarks" / "results" / "records" / "converged.jsonl")
+    sourced = [r for r in rows if r.note.startswith("four_rooms_nav_20min.jsonl label phib1-s")]
+    assert len(sourced) == 3
+    assert {r.provenance["machine"] for r in sourced} == {"x86_64 2 cores, cpu"}
+    assert {r.provenance["device"] for r in sourced} == {"cpu"}
+    archive = (ROOT / "benchmarks" / "results" / "archive" / "converged_runs.jsonl").read_text()
+    lines = [json.loads(t) for t in archive.splitlines()]
+    for r in rows:
+        if not r.note:  # no source: the line's own machine or none
+            line = lines[int(r.migrated_from.rsplit(":", 1)[1]) - 1]
+            assert r.provenance["machine"] == line.get("machine"), r.migrated_from

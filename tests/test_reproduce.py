@@ -36,6 +36,15 @@ def test_a_wall_clock_run_keeps_its_own_rate_schedule() -> None:
     assert spec.wall_clock and "train.minutes=10" in spec.overrides
     sets = reproduce.overrides(spec, 4)
     assert sets[-1] == "seed=4" and budgets.NO_CAP in sets
+    assert "method.actor_lr_decay=16000" in sets  # qr_nav.yaml's own length, not the cap's
+
+
+def test_a_spec_that_sets_the_rate_decay_keeps_it() -> None:
+    spec = budgets.RunSpec(
+        "qr_nav", "skillset_empowerment", "qr_nav.yaml", ("method.actor_lr_decay=0", budgets.NO_CAP)
+    )
+    sets = reproduce.overrides(spec, 0)
+    assert [o for o in sets if "actor_lr_decay" in o] == ["method.actor_lr_decay=0"]
 
 
 def test_out_inside_the_shipped_results_is_refused() -> None:

@@ -47,9 +47,11 @@ def records_file(out: Path, budget: str) -> Path:
 
 def overrides(spec: RunSpec, seed: int) -> list[str]:
     """The spec's overrides and the seed; a wall-clock run of a pipeline whose actor rate decays
-    over `train.updates` keeps its own schedule length (the cap is lifted, the decay is not)."""
+    over `train.updates` keeps its own schedule length (the cap is lifted, the decay is not),
+    unless the spec sets `method.actor_lr_decay` itself."""
     extra = []
-    if NO_CAP in spec.overrides:
+    own_decay = any(o.startswith("method.actor_lr_decay=") for o in spec.overrides)
+    if NO_CAP in spec.overrides and not own_decay:
         own = load_pipeline(pipeline_path(spec))
         if getattr(own.method, "actor_lr_decay", None) == "updates":
             extra.append(f"method.actor_lr_decay={own.train.updates}")
