@@ -20,6 +20,7 @@ import yaml
 
 from secli.errors import UserError
 from secli.run import records
+from secli.run.paper import OURS
 from secli.run.records import EQ7, config_hash
 
 PROBE_SCHEMA_VERSION = 1
@@ -134,7 +135,7 @@ def probe_record(
     `run_dir`, with its resolved config (`config_file` in it) and this process's provenance."""
     config = yaml.safe_load((Path(run_dir) / config_file).read_text(encoding="utf-8"))
     method = config["method"]["id"]
-    if method == "skillset_empowerment" and config["method"].get("posterior") == "current":
+    if method == OURS and config["method"].get("posterior") == "current":
         method = EQ7
     return ProbeRecord(
         version=PROBE_SCHEMA_VERSION,
