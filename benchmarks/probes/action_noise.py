@@ -10,7 +10,8 @@ held-out Ĩ (`secli eval`'s protocol, `--eval-repeats` repeats of eval.samples, 
 the same skillset rolled out with that σ0.  The run is trained and scored at its pipeline's σ0;
 the others show what the noise takes.  Prints, and with `--out` appends, one probe record
 (`secli.run.probe_records.ProbeRecord`, probe `action_noise`) per σ0.  Used in
-docs/decisions.md ("Image domains", "Mountain car").
+docs/decisions.md ("Action noise σ0 = 0.1 everywhere"), experiments/qr_domains.md and
+experiments/mountain_car.md.
 """
 
 from __future__ import annotations
