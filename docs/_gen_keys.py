@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+import types
+import typing
 from pathlib import Path
 from typing import Any
 
@@ -54,21 +56,60 @@ def _cell(text: str) -> str:
 
 
 def _table(cls: type, prefix: str, skip: tuple[str, ...] = ()) -> list[str]:
-    """`| key | default | allowed | meaning |` for the fields of dataclass `cls`."""
+    """`| key | default | allowed | meaning |` for the fields of dataclass `cls`; a variant
+    setting (`critic: {form: ...}`) gets a row per form and per form's key; performance-only
+    fields get a table of their own after it."""
     from secli.config.fields import REQUIRED
 
-    rows = ["| key | default | allowed | meaning |", "| --- | --- | --- | --- |"]
+    head = ["| key | default | allowed | meaning |", "| --- | --- | --- | --- |"]
+    rows, fast = list(head), list(head)
     for f in dataclasses.fields(cls):
         if f.name in skip:
             continue
         default = f.default
         if default is dataclasses.MISSING and f.default_factory is not dataclasses.MISSING:
             default = f.default_factory()
-        shown = "required" if default is REQUIRED else f"`{_value(default)}`"
         meta = dict(f.metadata)
+        forms = _forms(cls, f.name)
+        if forms:
+            allowed = "one of " + ", ".join(f"`{c.form}`" for c in forms) + ", or `{form: ..}`"
+            rows.append(
+                f"| `{prefix}{f.name}` | `{default.form}` | {allowed} | {_cell(meta['doc'])} |"
+            )
+            for c in forms:
+                rows.append(f"| `{prefix}{f.name}.form: {c.form}` | | | {_cell(c.__doc__)} |")
+                rows += _table(c, f"{prefix}{f.name}.")[2:-1]
+            continue
+        shown = "required" if default is REQUIRED else f"`{_value(default)}`"
         allowed, doc = _cell(_allowed(meta)), _cell(meta.get("doc", ""))
-        rows.append(f"| `{prefix}{f.name}` | {shown} | {allowed} | {doc} |")
-    return [*rows, ""]
+        (fast if meta.get("performance") else rows).append(
+            f"| `{prefix}{f.name}` | {shown} | {allowed} | {doc} |"
+        )
+    out = [*rows, ""]
+    if len(fast) > 2:
+        out += ["Performance only (memory use and speed; the results are the same):", ""]
+        out += [*fast, ""]
+    aliases = getattr(cls, "aliases", {})
+    if aliases:
+        out += [
+            "Flat spellings, still accepted (a saved config.yaml of an earlier version uses"
+            " them): each is the grouped key beside it. One that the chosen form does not use"
+            " is an error (e.g. `critic_hidden` with `critic: linear`), as is the same key given"
+            " both ways in a file (a `--set` one wins over the file's).",
+            "",
+            "| flat key | grouped key |",
+            "| --- | --- |",
+        ]
+        out += [f"| `{prefix}{k}` | `{prefix}{g}.{s}` |" for k, (g, s) in aliases.items()]
+        out += [""]
+    return out
+
+
+def _forms(cls: type, name: str) -> tuple[type, ...]:
+    """The variant classes of field `name` of `cls` (a union of dataclasses with a `form`)."""
+    hint = typing.get_type_hints(cls)[name]
+    args = typing.get_args(hint) if isinstance(hint, types.UnionType) else ()
+    return args if args and all(hasattr(a, "form") for a in args) else ()
 
 
 def render() -> str:

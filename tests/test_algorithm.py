@@ -106,11 +106,9 @@ def test_critic_slopes_agree_with_finite_difference_gradient(smoke_pipeline, mod
         "method.actor_lr=0",
         "method.phi_actor_lr=0",
         "method.policy_hidden=[4]",
-        f"method.posterior={mode}",
-        f"method.critic={critic}",
-        f"method.candidate_fit={fit}",
+        f"method.posterior={mode}" if mode == "current" else f"method.candidate_fit={fit}",
+        "method.critic_rate=0.02" if critic == "linear" else "method.critic=mlp",
         "method.batch=64",
-        "method.critic_rate=0.02",
     )
     state = jax.jit(algo.init)(jax.random.PRNGKey(0))
     step = jax.jit(algo.update)

@@ -56,7 +56,7 @@ def test_minimal_pipeline_gets_every_default(write) -> None:
     # The defaults themselves, written out (the comparisons above hold whatever they are): the
     # paper's mechanism (eq. 16 with a refitted head, antithetic σ_p and σ_φ) and the protocol.
     m = cfg.method
-    assert (m.posterior, m.candidate_fit, m.critic, m.coordinates_per_update) == (
+    assert (m.posterior.form, m.posterior.fit, m.critic.form, m.coordinates_per_update) == (
         "candidate",
         "head",
         "linear",

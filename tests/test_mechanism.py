@@ -145,7 +145,7 @@ def _slopes(algo: SkillsetEmpowerment, state: SEState) -> tuple[np.ndarray, floa
     hp = algo.hp
 
     def slope(critic) -> np.ndarray:
-        if hp.critic == "linear":
+        if hp.critic.form == "linear":
             return np.asarray(critic.params[:, 1])
 
         def chord(w):

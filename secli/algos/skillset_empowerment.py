@@ -15,9 +15,9 @@ One update (`update`, one jitted function, no host sync):
    greedy skillset's fresh rollouts (the `mi_train` metric: a held-out training-time bound) and
    then takes `posterior_steps` Adam steps on them.
 4. Candidate posteriors and targets (eqs. 16–17).  `posterior: candidate` (the paper): every
-   candidate gets its own posterior, the base one refitted by `candidate_steps` fixed-length
+   candidate gets its own posterior, the base one refitted by `posterior.steps` fixed-length
    gradient steps of maximum likelihood on that candidate's own rollouts (its output layer,
-   `candidate_fit: head`, or every weight, `full`) — 2|π| + 2 posteriors per update, all in one
+   `posterior.fit: head`, or every weight, `full`) — 2|π| + 2 posteriors per update, all in one
    `jax.vmap`.  `posterior: current` (the eq. 6–7 ablation) is the same scorer with no step: the
    base posterior, trained on the greedy skillset only, scores every candidate.  A candidate's
    target is its variational MI Ĩ (eq. 8) on its B rollouts.  docs/decisions.md says why the
@@ -25,7 +25,7 @@ One update (`update`, one jitted function, no host sync):
 5. Critics.  `critic: linear` — per coordinate a local-linear critic Q_i(Δ) = a_i + b_i·Δ in the
    offset Δ = (π_i - π̄_i)/σ_p, tracked by an exponential moving average of the pair's mean and
    half-difference (its least-squares fit); `critic: mlp` — per coordinate a small MLP Q_ωi(Δ)
-   fitted by `critic_steps` Adam steps on squared error (eq. 17).  The φ critic Q_ρ (eq. 19) has
+   fitted by `critic.steps` Adam steps on squared error (eq. 17).  The φ critic Q_ρ (eq. 19) has
    the same form over the φ pair's targets, which are the MI of (φ, f_λ(s0, φ)) (the quantity
    eq. 19 regresses on, measured directly).  Only the critics of this update's coordinates are
    fitted; all of them feed the actors.
@@ -134,20 +134,21 @@ class SkillsetEmpowerment:
         self.lam_spec = MLPSpec((obs + 1, *hp.actor_hidden, self.num_params), "tanh")
         # input: normalised s_n
         self.post_spec = post.posterior_spec(obs, d, hp.posterior_hidden, image_posterior(env, hp))
-        self.critic_spec = MLPSpec((1, *hp.critic_hidden, 1), "tanh")
         self.post_opt = optax.adam(hp.posterior_lr)
         self.lam_opt = optax.adam(_actor_rate(hp.actor_lr, hp))
         self.mu_opt = optax.adam(_actor_rate(hp.phi_actor_lr, hp))
-        self.critic_opt = optax.adam(hp.critic_lr)
         # Variants, chosen here once, so that `update` reads as the paper's steps.  Every
         # candidate is scored by `_score_pair`: the base posterior refitted on the candidate's own
         # rollouts (eq. 16), by no step under `posterior: current` (eq. 7).
-        self.refit_steps = 0 if hp.posterior == "current" else hp.candidate_steps
-        self.refit_all = hp.posterior == "candidate" and hp.candidate_fit == "full"
-        if hp.critic == "linear":
+        refit = hp.posterior if hp.posterior.form == "candidate" else None
+        self.refit_steps, self.refit_lr = (refit.steps, refit.lr) if refit else (0, 0.0)
+        self.refit_all = refit is not None and refit.fit == "full"
+        if hp.critic.form == "linear":
             self._init_critic, self._fit_critic = self._init_linear, self._fit_linear
             self._critic_slope = self._linear_slope
         else:
+            self.critic_spec = MLPSpec((1, *hp.critic.hidden, 1), "tanh")
+            self.critic_opt = optax.adam(hp.critic.lr)
             self._init_critic, self._fit_critic = self._init_mlp, self._fit_mlp
             self._critic_slope = self._mlp_slope
 
@@ -261,11 +262,11 @@ class SkillsetEmpowerment:
         a, b = critic.params[:, 0], critic.params[:, 1]
         mse = jnp.mean((a[:, None] + b[:, None] * offsets - targets) ** 2)
         fit = jnp.stack([targets.mean(1), 0.5 * (targets[:, 0] - targets[:, 1])], 1)
-        rate = self.hp.critic_rate
+        rate = self.hp.critic.rate
         return Critic((1 - rate) * critic.params + rate * fit, ()), mse
 
     def _fit_mlp(self, critic: Critic, targets: jax.Array) -> tuple[Critic, jax.Array]:
-        """`critic_steps` Adam steps of squared error per critic (eq. 17)."""
+        """`critic.steps` Adam steps of squared error per critic (eq. 17)."""
         offsets = jnp.array([1.0, -1.0])
 
         def q(w, x):
@@ -281,7 +282,7 @@ class SkillsetEmpowerment:
                 return (optax.apply_updates(w, upd), s), None
 
             before = loss(w)
-            (w, s), _ = jax.lax.scan(body, (w, s), None, length=self.hp.critic_steps)
+            (w, s), _ = jax.lax.scan(body, (w, s), None, length=self.hp.critic.steps)
             return w, s, before
 
         w, s, before = jax.vmap(fit_one)(critic.params, critic.opt_state, targets)
@@ -540,13 +541,13 @@ class SkillsetEmpowerment:
         Each candidate's posterior is the base posterior `psi` refitted by `refit_steps`
         fixed-length gradient steps (`secli.core.posterior.normalized_descent`) of maximum
         likelihood on that candidate's own rollouts, which it then scores: its output layer, a
-        linear-Gaussian head over the base posterior's features (`candidate_fit: head`; cheap,
+        linear-Gaussian head over the base posterior's features (`posterior.fit: head`; cheap,
         and little room to fit sampling noise; pair: features [2, B, hidden]), or every weight
         (`full`; pair: normalised s_n [2, B, obs]).  `posterior: current` refits nothing: the
         base posterior scores every candidate (eq. 7).  u: unit skills [B, d].  Returns the two
         candidates' Ĩ [2], nats.
         """
-        steps, lr, d = self.refit_steps, self.hp.candidate_lr, u.shape[-1]
+        steps, lr, d = self.refit_steps, self.refit_lr, u.shape[-1]
         if self.refit_all:
 
             def score(x):

@@ -97,6 +97,58 @@ class _SkillsetForm(MethodConfig):
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
+class LinearCritic:
+    """`critic: {form: linear}`: a local-linear critic per coordinate, a moving average of each
+    update's least-squares line through its antithetic pair."""
+
+    form: ClassVar[str] = "linear"
+    rate: float = param(0.2, "Moving-average rate of the linear critic.", gt=0, le=1)
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class MLPCritic:
+    """`critic: {form: mlp}`: the paper's small MLP Q(Delta) per coordinate (eq. 17)."""
+
+    form: ClassVar[str] = "mlp"
+    hidden: tuple[int, ...] = param((16,), "Hidden widths of each MLP critic.", ge=1)
+    lr: float = param(1e-2, "Adam learning rate of the MLP critics.", gt=0)
+    steps: int = param(5, "MLP critic Adam steps per update.", ge=1)
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class CandidatePosterior:
+    """`posterior: {form: candidate}`: each candidate's posterior is the base one refitted on
+    that candidate's own rollouts (the paper, eq. 16)."""
+
+    form: ClassVar[str] = "candidate"
+    fit: str = param(
+        "head",
+        "What each candidate's posterior refits from the base: its output layer, or all weights.",
+        choices=("head", "full"),
+    )
+    steps: int = param(
+        2, "Gradient steps fitting each candidate's posterior from the base posterior.", ge=0
+    )
+    lr: float = param(
+        1e-2, "Length of each candidate-posterior gradient step (parameter space).", gt=0
+    )
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class CurrentPosterior:
+    """`posterior: {form: current}`: the base posterior, fitted once on the current skillset,
+    scores every candidate (the eq. 7 ablation; nothing is refitted)."""
+
+    form: ClassVar[str] = "current"
+
+
+def form_of(value: Any) -> Any:
+    """The form of a variant setting as a saved config writes it: `{form: F, ...}` (this
+    version) or the plain string `F` (earlier ones); e.g. `form_of(cfg["method"]["posterior"])`."""
+    return value.get("form") if isinstance(value, dict) else value
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
 class SkillsetEmpowermentConfig(_SkillsetForm):
     """Skillset Empowerment: learn a large skillset that maximizes empowerment."""
 
@@ -104,27 +156,16 @@ class SkillsetEmpowermentConfig(_SkillsetForm):
     algorithm = "secli.algos.skillset_empowerment:SkillsetEmpowerment"
     sharded = True
 
-    posterior: str = param(
-        "candidate",
-        "Posterior trained per candidate skillset (the paper) or once on the current one (eq. 7).",
-        choices=("candidate", "current"),
+    posterior: CandidatePosterior | CurrentPosterior = param(  # a variant: the default first
+        CandidatePosterior(),
+        "Posterior that scores each candidate skillset: the base one refitted on the candidate's"
+        " rollouts (candidate, the paper's eq. 16) or the base one itself (current, eq. 7).",
     )
     posterior_hidden: tuple[int, ...] = param(
         (64, 64), "Hidden widths of each posterior MLP q_psi.", ge=1
     )
     posterior_lr: float = param(1e-3, "Adam learning rate of the posteriors.", gt=0)
     posterior_steps: int = param(2, "Base-posterior Adam steps per update (greedy rollouts).", ge=1)
-    candidate_steps: int = param(
-        2, "Gradient steps fitting each candidate's posterior from the base posterior.", ge=0
-    )
-    candidate_fit: str = param(
-        "head",
-        "What each candidate's posterior refits from the base: its output layer, or all weights.",
-        choices=("head", "full"),
-    )
-    candidate_lr: float = param(
-        1e-2, "Length of each candidate-posterior gradient step (parameter space).", gt=0
-    )
     warm_start_samples: int = param(
         4096, "Rollouts of the initial skillset used to warm-start every posterior.", ge=16
     )
@@ -156,21 +197,32 @@ class SkillsetEmpowermentConfig(_SkillsetForm):
     actor_lr_floor: float = param(
         0.1, "Final fraction of the actors' learning rates when actor_lr_decay > 0.", gt=0, le=1
     )
-    critic: str = param(
-        "linear",
-        "Critic form: local-linear per coordinate, or the paper's small MLP.",
-        choices=("linear", "mlp"),
-    )
-    critic_rate: float = param(0.2, "Moving-average rate of the linear critic.", gt=0, le=1)
-    critic_hidden: tuple[int, ...] = param((16,), "Hidden widths of each MLP critic.", ge=1)
-    critic_lr: float = param(1e-2, "Adam learning rate of the MLP critics.", gt=0)
-    critic_steps: int = param(5, "MLP critic Adam steps per update.", ge=1)
-    candidate_chunk: int = param(
-        256, "Candidate skillsets rolled out together (memory/cache trade-off; same results).", ge=1
+    critic: LinearCritic | MLPCritic = param(  # a variant: the default form first
+        LinearCritic(),
+        "Critic of each coordinate: local-linear (a moving average of the pair's line), or the"
+        " paper's small MLP.",
     )
     normalizer_samples: int = param(
         1024, "Random-action rollouts used to fit the observation normaliser.", ge=16
     )
+    # Performance only: these change memory use and speed, never a result.
+    candidate_chunk: int = param(
+        256,
+        "Candidate skillsets rolled out together (memory/cache trade-off; same results).",
+        ge=1,
+        performance=True,
+    )
+
+    aliases: ClassVar[dict[str, tuple[str, str]]] = {
+        "critic_rate": ("critic", "rate"),
+        "critic_hidden": ("critic", "hidden"),
+        "critic_lr": ("critic", "lr"),
+        "critic_steps": ("critic", "steps"),
+        "candidate_fit": ("posterior", "fit"),
+        "candidate_steps": ("posterior", "steps"),
+        "candidate_lr": ("posterior", "lr"),
+    }
+    """Flat key (the earlier form, still accepted) -> (variant field, its key)."""
 
     def for_run(self, updates: int) -> MethodConfig:
         if self.actor_lr_decay != "updates":

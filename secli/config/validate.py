@@ -19,6 +19,7 @@ import math
 import operator
 import re
 import reprlib
+import types
 import typing
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
@@ -188,6 +189,7 @@ def _plain(value: Any) -> Any:
         return {"id": value.id, **_plain(value.params)}
     if dataclasses.is_dataclass(value):
         head = {"id": value.id} if isinstance(value, MethodConfig) else {}
+        head = {"form": value.form} if hasattr(value, "form") else head
         return head | {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
     if isinstance(value, dict):
         return {k: _plain(v) for k, v in value.items()}
@@ -221,6 +223,8 @@ def _apply_overrides(
         for i, part in enumerate(parts[:-1]):
             if node.get(part) is None:
                 node[part] = {}
+            if i == 1 and isinstance(node[part], str) and part in _variants(data):
+                node[part] = {"form": node[part]}  # `critic: mlp` + critic.steps=3
             node = node[part]
             if not isinstance(node, dict):
                 where = ".".join(parts[: i + 1])
@@ -282,6 +286,7 @@ class _Validator:
         if cls is MethodConfig:
             cls = METHODS[self.registered_id(data, list(METHODS), path)]
             data = {k: v for k, v in data.items() if k != "id"}
+        data = self.fold_aliases(cls, data, path)
         fields = dataclasses.fields(cls)
         self.keys(data, [f.name for f in fields], path)
         hints = _hints(cls)
@@ -296,6 +301,88 @@ class _Validator:
         for name, message in getattr(built, "problems", lambda: ())():
             raise self.fail(_join(path, name), message)
         return built
+
+    def fold_aliases(self, cls: type, data: dict, path: str) -> dict:
+        """`data` with each flat alias key of `cls` (`critic_rate: 0.3`) moved into its variant
+        setting (`critic: {form: linear, rate: 0.3}`).
+
+        An alias that the chosen form does not use means nothing and fails, except in a config
+        written in full by an earlier version (it names every alias of that setting, the unused
+        ones at their defaults): those are dropped, as that version ignored them.
+        """
+        aliases: dict[str, tuple[str, str]] = getattr(cls, "aliases", {})
+        if not any(key in data for key in aliases):
+            return data
+        data = dict(data)
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        for group in dict.fromkeys(setting for setting, _ in aliases.values()):
+            keys = [k for k, (setting, _) in aliases.items() if setting == group]
+            present = [k for k in keys if k in data]
+            if not present:
+                continue
+            raw = data.get(group, fields[group].default.form)
+            node = {"form": raw} if isinstance(raw, str) else raw
+            forms = {c.form: c for c in typing.get_args(_hints(cls)[group])}
+            variant = forms.get(node.get("form")) if isinstance(node, dict) else None
+            if variant is None:  # not a mapping or no such form: `variant` says so
+                for key in present:
+                    del data[key]
+                continue
+            node = dict(node)
+            used = {f.name for f in dataclasses.fields(variant)}
+            for key in present:
+                sub, value = aliases[key][1], data.pop(key)
+                if sub not in used:
+                    if len(present) == len(keys):  # an earlier version's full config
+                        continue
+                    owner = next(f for f, c in forms.items() if sub in _field_names(c))
+                    raise self.fail(
+                        _join(path, key),
+                        f"means nothing with {group}: {variant.form} (it is the {sub} of"
+                        f" {group}: {owner}); remove it, or set {group}: {owner}",
+                    )
+                by_set = _join(path, key) in self.overridden
+                if sub in node and node[sub] != value and not by_set:  # a --set one wins
+                    raise self.fail(
+                        _join(path, key),
+                        f"given twice, as {key} and as {group}.{sub}; keep one (the grouped"
+                        f" spelling is {group}.{sub})",
+                    )
+                node[sub] = value
+            data[group] = node
+        return data
+
+    def variant(self, forms: tuple[type, ...], value: Any, path: str) -> Any:
+        """Build a variant setting: its form's name (`linear`) or a mapping `{form: F, key: v}`
+        whose other keys are that form's fields (no `form`: the first form, the default)."""
+        by_form = {c.form: c for c in forms}
+        names = ", ".join(by_form)
+        if isinstance(value, str):
+            value = {"form": value}
+            where = path
+        elif isinstance(value, dict):
+            where = _join(path, "form")
+            value = {"form": forms[0].form, **value}
+        else:
+            raise self.fail(
+                path, f"expected one of {names} or a mapping with form, got {_typed(value)}"
+            )
+        form = value["form"]
+        if form not in by_form:
+            raise self.fail(
+                where,
+                f"expected one of {names}, got {_show(form)}{_did_you_mean(form, by_form)}",
+            )
+        cls = by_form[form]
+        for key in value:
+            owner = next((f for f, c in by_form.items() if key in _field_names(c)), None)
+            if key != "form" and key not in _field_names(cls) and owner is not None:
+                raise self.fail(
+                    _join(path, str(key)),
+                    f"a key of form {owner}, means nothing with form {form}; remove it, or set"
+                    f" {path.rsplit('.', 1)[-1]}: {owner}",
+                )
+        return self.build(cls, {k: v for k, v in value.items() if k != "form"}, path)
 
     def env(self, data: dict, path: str) -> EnvConfig:
         from secli.envs import env_class, list_envs, param_defaults
@@ -325,6 +412,8 @@ class _Validator:
         """Check `value` against type `hint` and the constraints in `rules`; return it converted."""
         if dataclasses.is_dataclass(hint):
             return self.build(hint, value, path)
+        if _is_variant(hint):
+            return self.variant(typing.get_args(hint), value, path)
         if typing.get_origin(hint) is tuple:
             args = typing.get_args(hint)
             variable = len(args) == 2 and args[1] is Ellipsis
@@ -380,6 +469,28 @@ class _Validator:
 @functools.cache
 def _hints(cls: type) -> dict[str, Any]:
     return typing.get_type_hints(cls)
+
+
+def _field_names(cls: type) -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(cls))
+
+
+def _variants(data: dict) -> tuple[str, ...]:
+    """The variant settings of the method `data` names (none if it names no known one)."""
+    method = data.get("method")
+    cls = METHODS.get(method.get("id")) if isinstance(method, dict) else None
+    hints = _hints(cls) if isinstance(cls, type) else {}
+    return tuple(name for name, hint in hints.items() if _is_variant(hint))
+
+
+def _is_variant(hint: Any) -> bool:
+    """Whether `hint` is a union of variant dataclasses (each with a `form` class variable)."""
+    args = typing.get_args(hint)
+    return (
+        isinstance(hint, types.UnionType)
+        and bool(args)
+        and all(dataclasses.is_dataclass(a) and hasattr(a, "form") for a in args)
+    )
 
 
 def _hint_of(default: Any) -> Any:

@@ -67,12 +67,12 @@ def update_flops(algo: Any) -> float:
     rollouts = n * rollouts_per_update(algo) * algo.policy_spec.macs
     base = (1 + 3 * hp.posterior_steps) * batch * post_macs
     candidates = (2 * num + 2) * batch * post_macs
-    if hp.posterior == "candidate" and hp.candidate_fit == "head":
+    if hp.posterior.form == "candidate" and hp.posterior.fit == "head":
         spec = algo.post_spec  # the head: (hidden + 1)·2d weights and biases
         head_macs = spec.num_params - spec.split_head()[1] - spec.out_size
-        candidates += (2 * num + 2) * batch * head_macs * (1 + 3 * hp.candidate_steps)
-    elif hp.posterior == "candidate":
-        candidates *= 1 + 3 * hp.candidate_steps
+        candidates += (2 * num + 2) * batch * head_macs * (1 + 3 * hp.posterior.steps)
+    elif hp.posterior.form == "candidate":
+        candidates *= 1 + 3 * hp.posterior.steps
     return 2.0 * (rollouts + base + candidates)
 
 

@@ -22,6 +22,7 @@ from rich.table import Table
 from rich.text import Text
 
 from secli.config import METHODS as CONFIG_METHODS
+from secli.config.methods import form_of
 from secli.errors import UserError
 from secli.run import stats
 from secli.run.jsonl import read_records
@@ -111,7 +112,7 @@ def _read_run(run_dir: Path) -> RunResult:
     except (yaml.YAMLError, TypeError, KeyError) as e:
         msg = f"{path}: not a secli run config (needs seed, env.id, method.id): {e!r}"
         raise UserError(msg) from None
-    if method == OURS and cfg["method"].get("posterior") == "current":
+    if method == OURS and form_of(cfg["method"].get("posterior")) == "current":
         method = CURRENT
     records = _eval_records(run_dir / "eval.jsonl")
     if not records:

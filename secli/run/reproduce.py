@@ -26,6 +26,7 @@ from typing import Any
 import yaml
 
 from secli.config import load_pipeline
+from secli.config.methods import form_of
 from secli.errors import UserError
 from secli.run import budgets, records, tables
 from secli.run.budgets import NO_CAP, RunSpec
@@ -177,7 +178,7 @@ def score(
     wall = [r["wall_s"] for r in read_records(where / METRICS) if r["update"] <= step]
     prov = records.provenance()
     method = config["method"]["id"]
-    if method == budgets.OURS and config["method"].get("posterior") == "current":
+    if method == budgets.OURS and form_of(config["method"].get("posterior")) == "current":
         method = EQ7
     return records.Record(
         version=records.SCHEMA_VERSION,
