@@ -292,7 +292,7 @@ def test_actor_lr_decay_defaults_to_the_runs_length(smoke_pipeline):
     assert cfg.method.actor_lr_decay == "updates" and cfg.run_method.actor_lr_decay == 37
     pinned = load_pipeline(smoke_pipeline, ["train.updates=37", "method.actor_lr_decay=5"])
     assert pinned.run_method.actor_lr_decay == 5
-    with pytest.raises(TypeError, match="unresolved"):
+    with pytest.raises(TypeError, match="needs the run.s length"):
         SkillsetEmpowerment(cfg.env.make(), cfg.env.make().default_params, cfg.method)
 
 

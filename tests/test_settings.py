@@ -238,3 +238,23 @@ def test_the_command_line_exits_2_with_one_line(write) -> None:
 def test_form_of_reads_both_spellings() -> None:
     assert form_of("current") == form_of({"form": "current"}) == "current"
     assert form_of(None) is None
+
+
+def test_the_run_length_reaches_the_schedule_where_the_run_is_compiled(write) -> None:
+    """`actor_lr_decay: updates` stays a word in the config; the compiled update gets the
+    run's `train.updates` (or a pinned count) as its traced decay length."""
+    import numpy as np
+
+    from secli.algos.skillset_empowerment import _actor_rate
+    from secli.run.compiled import compile_method
+
+    cfg = load_pipeline(write(MINIMAL), ["train.updates=37"])
+    assert cfg.method.actor_lr_decay == "updates" and cfg.method.decay_length(37) == 37
+    assert compile_method(cfg).update_at.keywords == {"decay_steps": np.float32(37)}
+    pinned = load_pipeline(write(MINIMAL), ["train.updates=37", "method.actor_lr_decay=5"])
+    assert compile_method(pinned).update_at.keywords == {"decay_steps": np.float32(5)}
+    constant = load_pipeline(write(MINIMAL), ["method.actor_lr_decay=0"])
+    assert constant.method.split_traced(37) == (constant.method, {})
+    assert cfg.method.split_traced(37)[0] == pinned.method.split_traced(37)[0]  # one compile
+    with pytest.raises(TypeError, match="needs the run's length"):
+        _actor_rate(1e-4, cfg.method)

@@ -71,14 +71,15 @@ from secli.core.skillset import (
 def _actor_rate(rate: float, hp: Any, decay_steps: jax.Array | None = None) -> Any:
     """An actor's Adam rate: constant, or cosine-decayed to `actor_lr_floor`·rate over
     `actor_lr_decay` updates (the optimiser then carries a step count in its state) — or over
-    `decay_steps` (a traced float scalar) where given.  `hp` is `PipelineConfig.run_method`: the
-    decay length is a count."""
-    if isinstance(hp.actor_lr_decay, str):
-        raise TypeError("actor_lr_decay 'updates' is unresolved: pass PipelineConfig.run_method")
+    `decay_steps` (a traced float scalar) where given, as a run's compiled update is
+    (`secli.run.compiled`).  Without it `hp.actor_lr_decay` must be a count
+    (`PipelineConfig.run_method`)."""
     if hp.actor_lr_decay == 0:
         return rate
     floor = hp.actor_lr_floor
     if decay_steps is None:
+        if not isinstance(hp.actor_lr_decay, int):
+            raise TypeError("actor_lr_decay 'updates' needs the run's length: pass decay_steps")
         return optax.cosine_decay_schedule(rate, hp.actor_lr_decay, alpha=floor)
 
     def schedule(count: jax.Array) -> jax.Array:

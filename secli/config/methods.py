@@ -44,14 +44,17 @@ class MethodConfig:
         return getattr(importlib.import_module(module), name)
 
     def for_run(self, updates: int) -> MethodConfig:
-        """This config with the settings that follow the run's length (`train.updates`)
-        resolved, as the algorithm takes it."""
+        """This config as the algorithm takes it when its update is called without traced
+        arguments (tests, probes): the settings that follow a run of `updates` updates resolved.
+        A run's compiled update gets them from `split_traced` instead."""
         return self
 
-    def split_traced(self) -> tuple[MethodConfig, dict[str, float]]:
-        """(this run config with the settings its algorithm's `update` also takes as traced
-        keyword arguments set to a placeholder, {argument: value}): runs whose configs differ
-        only in those settings share one compiled update.  Nothing by default."""
+    def split_traced(self, updates: int) -> tuple[MethodConfig, dict[str, float]]:
+        """(this config with the settings its algorithm's `update` takes as traced keyword
+        arguments set to a placeholder, {argument: value}) for a run of `updates` updates (given
+        where the run is compiled, `secli.run.compiled`): runs whose configs differ only in
+        those settings, e.g. in `train.updates`, share one compiled update.  Nothing by
+        default."""
         return self, {}
 
     def env_problems(self, env: Any) -> Iterator[tuple[str, str]]:
@@ -224,18 +227,22 @@ class SkillsetEmpowermentConfig(_SkillsetForm):
     }
     """Flat key (the earlier form, still accepted) -> (variant field, its key)."""
 
-    def for_run(self, updates: int) -> MethodConfig:
-        if self.actor_lr_decay != "updates":
-            return self
-        return dataclasses.replace(self, actor_lr_decay=updates)
+    def decay_length(self, updates: int) -> int:
+        """The actors' decay length, in updates, of a run of `updates` updates: `actor_lr_decay`,
+        or `updates` where it says `updates`; 0: constant rates.  The one place that reads the
+        word."""
+        return updates if self.actor_lr_decay == "updates" else int(self.actor_lr_decay)
 
-    def split_traced(self) -> tuple[MethodConfig, dict[str, float]]:
+    def for_run(self, updates: int) -> MethodConfig:
+        return dataclasses.replace(self, actor_lr_decay=self.decay_length(updates))
+
+    def split_traced(self, updates: int) -> tuple[MethodConfig, dict[str, float]]:
         """A decay length > 0 is the update's traced `decay_steps` (placeholder 1), so runs of
         different `train.updates` share one compiled update."""
-        if self.actor_lr_decay in (0, "updates"):
-            return self, {}
-        length = float(self.actor_lr_decay)
-        return dataclasses.replace(self, actor_lr_decay=1), {"decay_steps": length}
+        length = self.decay_length(updates)
+        if length == 0:
+            return dataclasses.replace(self, actor_lr_decay=0), {}
+        return dataclasses.replace(self, actor_lr_decay=1), {"decay_steps": float(length)}
 
     def problems(self) -> Iterator[tuple[str, str]]:
         """(field, message) for each rule that ties fields together."""

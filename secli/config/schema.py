@@ -145,6 +145,7 @@ class PipelineConfig:
 
     @property
     def run_method(self) -> MethodConfig:
-        """The method section as the algorithm takes it: the settings that follow the run's
-        length (e.g. `actor_lr_decay: updates`) resolved from `train.updates`."""
+        """The method section as the algorithm takes it when its update is called without
+        traced arguments (tests, probes): `MethodConfig.for_run` of `train.updates`.  A run's
+        compiled update gets the run's length from `secli.run.compiled` instead."""
         return self.method.for_run(self.train.updates)

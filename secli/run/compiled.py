@@ -60,10 +60,10 @@ def resolve_devices(setting: int | str, method_id: str) -> list[Any]:
 
 def compile_method(cfg: PipelineConfig, devices: int = 1) -> Compiled:
     """The compiled algorithm of a pipeline config (built once per process and (env, method)),
-    its per-coordinate work sharded over the first `devices` devices; the method's settings
-    that follow the run's length are resolved from `train.updates` and passed to the update as
-    traced arguments."""
-    method, traced = cfg.run_method.split_traced()
+    its per-coordinate work sharded over the first `devices` devices.  The run's length,
+    `train.updates`, reaches the method here: the settings that follow it (the actors' decay
+    length) are passed to the update as traced arguments."""
+    method, traced = cfg.method.split_traced(cfg.train.updates)
     compiled = _compile(cfg.env, method, devices)
     if not traced:
         return compiled

@@ -52,8 +52,8 @@ def overrides(spec: RunSpec, seed: int) -> list[str]:
     extra = []
     if NO_CAP in spec.overrides:
         own = load_pipeline(pipeline_path(spec))
-        if getattr(own.method, "actor_lr_decay", None) == "updates":
-            extra.append(f"method.actor_lr_decay={own.train.updates}")
+        if getattr(own.method, "actor_lr_decay", None) == "updates":  # pin it to the file's
+            extra.append(f"method.actor_lr_decay={own.method.decay_length(own.train.updates)}")
     return [*spec.overrides, *extra, f"seed={seed}"]
 
 
