@@ -15,7 +15,7 @@ from secli.config import load_pipeline
 from secli.core import posterior as post
 from secli.core.evaluate import NO_INFORMATION_PER_DIM, EvalSettings, evaluate, held_out_mi
 from secli.core.nets import MLPSpec, coordinates, init_mlp, mlp_apply, mlp_apply_perturbed
-from secli.core.skillset import fit_normalizer, rollout, sample_noise
+from secli.core.skillset import Skillset, fit_normalizer, rollout, sample_noise
 
 FAST_EVAL = EvalSettings(samples=4096, repeats=1, max_steps=6000, eval_every=200, patience=5)
 
@@ -72,12 +72,14 @@ def _score(algo, env, state):
     phi, pi = algo.greedy(state)
     r = evaluate(
         jax.random.PRNGKey(7),
-        env,
-        env.default_params,
-        lambda o, z: algo.policy_mean(pi, state.norm, o, z[None]),
-        phi,
-        algo.hp.sigma0,
-        algo.hp.skill_dim,
+        Skillset(
+            env,
+            env.default_params,
+            lambda o, z: algo.policy_mean(pi, state.norm, o, z[None]),
+            phi,
+            algo.hp.sigma0,
+            algo.hp.skill_dim,
+        ),
         FAST_EVAL,
     )
     return r.mi_nats
@@ -355,12 +357,14 @@ def test_evaluate_known_answer_at_table_1_sizes():
     want = d * np.log(2.0) - 0.5 * d * np.log(2 * np.pi * np.e * sigma**2)
     r = evaluate(
         jax.random.PRNGKey(3),
-        _Echo(),
-        _Echo.Params(),
-        lambda obs, z: z[None] * np.exp(-phi),
-        jnp.float32(phi),
-        sigma,
-        d,
+        Skillset(
+            _Echo(),
+            _Echo.Params(),
+            lambda obs, z: z[None] * np.exp(-phi),
+            jnp.float32(phi),
+            sigma,
+            d,
+        ),
         EvalSettings(samples=16384, repeats=1),
     )
     print(f"phi {phi}: {r.mi_nats:.3f} nats, want {want:.3f}")
@@ -381,12 +385,7 @@ def test_mi_underlying_is_fitted_on_the_state_when_the_observation_differs():
     observation's fit (which it does only where every observation equals its state)."""
     r = evaluate(
         jax.random.PRNGKey(3),
-        _Blind(),
-        _Echo.Params(),
-        lambda obs, z: z[None],
-        jnp.float32(0.0),
-        0.1,
-        4,
+        Skillset(_Blind(), _Echo.Params(), lambda obs, z: z[None], jnp.float32(0.0), 0.1, 4),
         FAST_EVAL,
     )
     assert r.mi_nats < 0.0 < 4.0 < r.mi_underlying_nats, r

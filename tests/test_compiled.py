@@ -4,6 +4,7 @@ for one case alone."""
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import jax
@@ -50,14 +51,13 @@ def test_evaluate_compiles_once_per_run_with_the_same_bits(reference: Path) -> N
     before = ev._observed_mi._cache_size()
     for step in (10, 20):
         sk = load_skillset(reference, step)
-        args = (sk.compiled.env, sk.compiled.env_params)
-        rest = (sk.phi, sk.cfg.method.sigma0, sk.cfg.method.skill_dim, settings)
-        shared = ev.evaluate(jax.random.PRNGKey(1), *args, sk.policy_mean, *rest)
+        shared = ev.evaluate(jax.random.PRNGKey(1), sk.skillset, settings)
 
         def closed(obs, z, sk=sk):
             return sk.compiled.algo.policy_mean(sk.pi, sk.state.norm, obs, z[None])
 
-        assert ev.evaluate(jax.random.PRNGKey(1), *args, closed, *rest) == shared
+        own = dataclasses.replace(sk.skillset, policy_mean=closed)
+        assert ev.evaluate(jax.random.PRNGKey(1), own, settings) == shared
         assert len(set(shared.per_repeat)) == 2
     # one entry for the shared policy; one per checkpoint for the closures
     assert ev._observed_mi._cache_size() - before == 3

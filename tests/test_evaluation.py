@@ -11,6 +11,7 @@ import pytest
 from scipy.stats import norm, truncnorm
 
 from secli.core.evaluate import EvalSettings, evaluate
+from secli.core.skillset import Skillset
 
 SETTINGS = EvalSettings(
     samples=4096, repeats=5, max_steps=6000, eval_every=200, patience=5, posterior_hidden=(32, 32)
@@ -61,16 +62,9 @@ def test_random_walk_known_answer_with_repeats() -> None:
     cancelled or a posterior scored on the wrong skills reads far from 3.29."""
     horizon, sigma0, phi, d = 4, 0.05, 0.7, 2
     true, best = _walk_bounds(sigma0 * np.sqrt(horizon), d)
-    r = evaluate(
-        jax.random.PRNGKey(0),
-        _Walk(),
-        _Walk.Params(horizon),
-        lambda obs, z: z[None] * np.exp(-phi) / horizon,  # reaches u after n steps
-        jnp.float32(phi),
-        sigma0,
-        d,
-        SETTINGS,
-    )
+    policy = lambda obs, z: z[None] * np.exp(-phi) / horizon  # noqa: E731 (reaches u after n steps)
+    skillset = Skillset(_Walk(), _Walk.Params(horizon), policy, jnp.float32(phi), sigma0, d)
+    r = evaluate(jax.random.PRNGKey(0), skillset, SETTINGS)
     values = np.array(r.per_repeat)
     print(f"walk: {r.mi_nats:.3f} ± {r.mi_stderr:.3f} nats; best {best:.3f}, true {true:.3f}")
     assert best - 0.1 < r.mi_nats < best + 0.03, (r.mi_nats, best)
@@ -112,15 +106,8 @@ def test_the_posterior_is_scored_on_held_out_rows_only() -> None:
         patience=20,
         posterior_hidden=(256, 256),
     )
-    r = evaluate(
-        jax.random.PRNGKey(0),
-        _Cluttered(),
-        _Cluttered.Params(1),
-        lambda obs, z: z[None],  # φ = 0: the action mean is u
-        jnp.float32(0.0),
-        0.3,
-        2,
-        settings,
-    )
+    policy = lambda obs, z: z[None]  # noqa: E731 (φ = 0: the action mean is u)
+    skillset = Skillset(_Cluttered(), _Cluttered.Params(1), policy, jnp.float32(0.0), 0.3, 2)
+    r = evaluate(jax.random.PRNGKey(0), skillset, settings)
     print(f"cluttered: {r.per_repeat}")
     assert 0.1 < r.mi_nats < 0.7, r.per_repeat

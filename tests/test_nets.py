@@ -24,7 +24,7 @@ from secli.core.nets import (
     painted_keypoints,
     sprite_pixels,
 )
-from secli.core.skillset import sample_noise
+from secli.core.skillset import Skillset, sample_noise
 from secli.envs import make
 from secli.envs.base import paint
 
@@ -186,9 +186,8 @@ def test_qr_nav_smoke_training_raises_mi_with_keypoint_networks() -> None:
     def score(state):
         phi, pi = algo.greedy(state)
         policy = lambda o, z: algo.policy_mean(pi, state.norm, o, z[None])  # noqa: E731
-        result = evaluate(
-            jax.random.PRNGKey(7), env, env.default_params, policy, phi, 0.1, 4, settings
-        )
+        skillset = Skillset(env, env.default_params, policy, phi, 0.1, 4)
+        result = evaluate(jax.random.PRNGKey(7), skillset, settings)
         return result.mi_nats, result.mi_underlying_nats
 
     state = jax.jit(algo.init)(jax.random.PRNGKey(0))

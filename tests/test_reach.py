@@ -14,7 +14,8 @@ from typer.testing import CliRunner
 
 from secli.cli import app
 from secli.core import reach as rc
-from secli.core.evaluate import EvalSettings, sample_skillset
+from secli.core.evaluate import EvalSettings
+from secli.core.skillset import Skillset, sample_skillset
 from secli.core.tasks import GOAL_TOLERANCE, TASKS
 from secli.envs import make
 from secli.envs.four_rooms import FourRoomsNavState, FourRoomsPnPState
@@ -136,6 +137,9 @@ def _identity_policy(obs: jax.Array, z: jax.Array) -> jax.Array:
     return jnp.broadcast_to(z, obs.shape[:-1] + z.shape[-1:])
 
 
+SKILLSET = Skillset(ENV, P, _identity_policy, PHI, SIGMA0, 2)
+
+
 def _exact_posterior(obs: jax.Array) -> jax.Array:
     """The exact posterior means [N, K, 2] of end observations [N, K, 2]."""
     return SPACE.goal_of(obs, P) / 5.0
@@ -153,14 +157,10 @@ def _known_answer(key: jax.Array):
         "shuffled": rc.mixture_mean(  # the mutation: each goal gets another goal's skill
             _exact_posterior(rc.goal_observations(k_obs, SPACE, P, goals[::-1]))
         ),
-        "oracle": rc.oracle_skills(
-            k_oracle, ENV, P, _identity_policy, PHI, SIGMA0, 2, SPACE, goals, 1024, 4
-        ),
+        "oracle": rc.oracle_skills(k_oracle, SKILLSET, SPACE, goals, 1024, 4),
     }
     return {
-        name: rc.score(
-            SPACE, P, goals, rc.execute(k_exec, ENV, P, _identity_policy, PHI, SIGMA0, u)
-        )
+        name: rc.score(SPACE, P, goals, rc.execute(k_exec, SKILLSET, u))
         for name, u in skills.items()
     }
 
@@ -191,11 +191,12 @@ def test_the_oracle_picks_the_skill_that_reaches_most_often(monkeypatch) -> None
         distance=lambda g, a, p: jnp.abs(g - a)[..., 0],
     )
 
-    def fake_execute(key, env, params, policy_mean, phi, sigma0, u):
+    def fake_execute(key, skillset, u):
         return achieved.reshape(4, 1)
 
     monkeypatch.setattr(rc, "execute", fake_execute)
-    u = rc.oracle_skills(KEY, ENV, P, None, PHI, 0.0, 2, space, jnp.zeros((1, 1)), 2, 2)
+    skillset = Skillset(ENV, P, None, PHI, 0.0, 2)
+    u = rc.oracle_skills(KEY, skillset, space, jnp.zeros((1, 1)), 2, 2)
     skills = rc.random_skills(jax.random.split(KEY)[0], 2, 2)
     np.testing.assert_array_equal(u[0], skills[0])
 
@@ -206,7 +207,7 @@ def test_a_fresh_goal_posterior_recovers_the_known_answer() -> None:
     maps goals to skills that reach them."""
     k_s, k_f, k_g, k_e = jax.random.split(KEY, 4)
     settings = EvalSettings(samples=4096, max_steps=6000)
-    smp = sample_skillset(k_s, ENV, P, _identity_policy, PHI, 4096, SIGMA0, 2)
+    smp = sample_skillset(k_s, SKILLSET, 4096)
     goals = rc.sample_goals(k_g, SPACE, P, 400)
 
     @jax.jit
@@ -214,7 +215,7 @@ def test_a_fresh_goal_posterior_recovers_the_known_answer() -> None:
         return rc.fit_goal_posterior(k, SPACE, P, smp, settings).skills(goals)
 
     u = skills(k_f, smp, goals)
-    out = rc.score(SPACE, P, goals, rc.execute(k_e, ENV, P, _identity_policy, PHI, SIGMA0, u))
+    out = rc.score(SPACE, P, goals, rc.execute(k_e, SKILLSET, u))
     assert float(out.success.mean()) >= 0.9
 
 

@@ -15,13 +15,15 @@ car").
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from collections import Counter
 
 import jax
 import numpy as np
 
-from secli.core.evaluate import evaluate, sample_skillset
+from secli.core.evaluate import evaluate
+from secli.core.skillset import sample_skillset
 from secli.run.evaluate import eval_settings
 from secli.run.run_dir import load_skillset
 
@@ -56,37 +58,19 @@ def main() -> None:
     ap.add_argument("--out", help="append one JSON line per σ0 here")
     args = ap.parse_args()
     sk = load_skillset(args.run_dir)
-    hp, env, params = sk.cfg.method, sk.compiled.env, sk.compiled.env_params
+    hp, env = sk.cfg.method, sk.compiled.env
     u = jax.random.uniform(jax.random.PRNGKey(0), (args.skills, hp.skill_dim), minval=-1, maxval=1)
     settings = eval_settings(sk.cfg, env, sk.cfg.eval.samples, args.eval_repeats)
     for sigma0 in args.sigma0:
+        skillset = dataclasses.replace(sk.skillset, sigma0=sigma0)
         states = [
-            sample_skillset(
-                jax.random.PRNGKey(100 + r),
-                env,
-                params,
-                sk.policy_mean,
-                sk.phi,
-                args.skills,
-                sigma0,
-                hp.skill_dim,
-                u=u,
-            ).state_n
+            sample_skillset(jax.random.PRNGKey(100 + r), skillset, args.skills, u=u).state_n
             for r in range(args.repeats)
         ]
         states = np.stack([np.asarray(s) for s in states], 1)
         discrete = bool(np.all(states == np.rint(states)))
         h = round(conditional_entropy(states), 4) if discrete else None
-        r = evaluate(
-            jax.random.PRNGKey(12345),
-            env,
-            params,
-            sk.policy_mean,
-            sk.phi,
-            sigma0,
-            hp.skill_dim,
-            settings,
-        )
+        r = evaluate(jax.random.PRNGKey(12345), skillset, settings)
         line = {
             "run_dir": str(args.run_dir),
             "update": sk.update,

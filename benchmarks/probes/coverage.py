@@ -20,7 +20,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from secli.core.evaluate import sample_skillset
+from secli.core.skillset import Skillset, sample_skillset
 from secli.run.run_dir import load_skillset
 
 REACH_SIGMAS = (0.5, 10.0)
@@ -51,16 +51,7 @@ def main() -> None:
     args = ap.parse_args()
     sk = load_skillset(args.run_dir)
     hp, env, params = sk.cfg.method, sk.compiled.env, sk.compiled.env_params
-    skills = sample_skillset(
-        jax.random.PRNGKey(0),
-        env,
-        params,
-        sk.policy_mean,
-        sk.phi,
-        args.samples,
-        hp.sigma0,
-        hp.skill_dim,
-    ).state_n
+    skills = sample_skillset(jax.random.PRNGKey(0), sk.skillset, args.samples).state_n
 
     def state_blind(obs: jax.Array, z: jax.Array) -> jax.Array:
         return jnp.zeros((*obs.shape[:-1], env.action_size))
@@ -68,13 +59,8 @@ def main() -> None:
     reach = [
         sample_skillset(
             jax.random.PRNGKey(1 + i),
-            env,
-            params,
-            state_blind,
-            jnp.float32(0.0),
+            Skillset(env, params, state_blind, jnp.float32(0.0), sigma, hp.skill_dim),
             args.samples,
-            sigma,
-            hp.skill_dim,
         ).state_n
         for i, sigma in enumerate(REACH_SIGMAS)
     ]

@@ -40,20 +40,11 @@ def main() -> None:
     key = jax.random.split(jax.random.PRNGKey(0))[0]  # secli eval --seed 0
     for step in args.steps or kept:
         sk = load_skillset(args.run_dir, step)
-        hp, env = sk.cfg.method, sk.compiled.env
+        env = sk.compiled.env
         base = eval_settings(sk.cfg, env, sk.cfg.eval.samples, args.repeats or sk.cfg.eval.repeats)
         for patience in args.patience:
             t0 = time.perf_counter()
-            r = evaluate(
-                key,
-                env,
-                sk.compiled.env_params,
-                sk.policy_mean,
-                sk.phi,
-                hp.sigma0,
-                hp.skill_dim,
-                base._replace(patience=patience),
-            )
+            r = evaluate(key, sk.skillset, base._replace(patience=patience))
             line = {
                 "run": str(args.run_dir),
                 "update": sk.update,

@@ -24,7 +24,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from secli.core.evaluate import held_out_mi, sample_skillset
+from secli.core.evaluate import held_out_mi
+from secli.core.skillset import sample_skillset
 from secli.run.evaluate import eval_settings
 from secli.run.run_dir import load_skillset
 
@@ -79,17 +80,8 @@ def main() -> None:
     ap.add_argument("--samples", type=int, default=65536)
     args = ap.parse_args()
     sk = load_skillset(args.run_dir)
-    hp, env = sk.cfg.method, sk.compiled.env
-    smp = sample_skillset(
-        jax.random.PRNGKey(5),
-        env,
-        sk.compiled.env_params,
-        sk.policy_mean,
-        sk.phi,
-        args.samples,
-        hp.sigma0,
-        hp.skill_dim,
-    )
+    env = sk.compiled.env
+    smp = sample_skillset(jax.random.PRNGKey(5), sk.skillset, args.samples)
     reachable = reachable_states(env, sk.compiled.env_params)
     print(f"reachable in n steps: {reachable} states, log = {np.log(reachable):.3f} nats")
     mi, states, h_sn = table_posterior_mi(np.asarray(smp.u), np.asarray(smp.state_n))

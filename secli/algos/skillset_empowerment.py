@@ -52,19 +52,20 @@ import optax
 from jax.sharding import Mesh
 
 from secli.core import posterior as post
-from secli.core.evaluate import sample_skillset
 from secli.core.layered import layered_features
 from secli.core.nets import MLPSpec, apply_perturbed, init_mlp, init_policy, mlp_apply
 from secli.core.sharding import map_over_devices
 from secli.core.skillset import (
     LOG2,
     Normalizer,
+    Skillset,
     entropy_z,
     image_posterior,
     make_normalizer,
     policy_spec,
     rollout,
     sample_noise,
+    sample_skillset,
 )
 
 
@@ -218,16 +219,12 @@ class SkillsetEmpowerment:
         phi = self._phi(mu, norm)
         pi = self._pi(lam, norm, phi)
         num = hp.warm_start_samples
-        smp = sample_skillset(
-            k_s,
-            self.env,
-            self.env_params,
-            lambda o, z: self.policy_mean(pi, norm, o, z[None]),
-            phi,
-            num,
-            hp.sigma0,
-            hp.skill_dim,
-        )
+
+        def policy(o: jax.Array, z: jax.Array) -> jax.Array:
+            return self.policy_mean(pi, norm, o, z[None])
+
+        skillset = Skillset(self.env, self.env_params, policy, phi, hp.sigma0, hp.skill_dim)
+        smp = sample_skillset(k_s, skillset, num)
         x = norm(smp.obs_n)
         n_train = (4 * num) // 5
         fit = post.fit_early_stopping(

@@ -14,6 +14,7 @@ Estimator bias to know: a diagonal Gaussian fitted to u uniform on a box loses �
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from typing import Any, NamedTuple
 
@@ -22,7 +23,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from secli.core import posterior as post
-from secli.core.skillset import Normalizer, entropy_z, rollout, sample_noise
+from secli.core.skillset import Normalizer, Samples, Skillset, entropy_z, sample_skillset
 
 NO_INFORMATION_PER_DIM = -0.5 * float(np.log(2 * np.pi * np.e / 12.0))
 
@@ -55,39 +56,6 @@ def posterior_image(
     if net == "auto":
         net = "mlp" if env.image_shape is None else "keypoint"
     return None if net == "mlp" else (env.image_shape, maps, KEYPOINT_SHARPNESS)
-
-
-class Samples(NamedTuple):
-    """Rollouts of one skillset: unit skills u [N, d], skills z [N, d], s_n obs and underlying."""
-
-    u: jax.Array
-    z: jax.Array
-    obs_n: jax.Array
-    state_n: jax.Array
-
-
-def sample_skillset(
-    key: jax.Array,
-    env: Any,
-    env_params: Any,
-    policy_mean: Any,
-    phi: jax.Array,
-    num: int,
-    sigma0: float,
-    skill_dim: int,
-    u: jax.Array | None = None,
-) -> Samples:
-    """Roll out `num` skills of the skillset (φ, f_π) from the start state.
-
-    `policy_mean(obs [1, N, obs], z [N, d]) -> [1, N, action]`; `u` [num, d] fixes the unit skills
-    (for repeated rollouts of the same skills), else they are drawn uniformly.
-    """
-    noise = sample_noise(key, num, skill_dim, int(env_params.horizon), env.action_size)
-    if u is not None:
-        noise = noise._replace(u=u)
-    z = jnp.exp(phi) * noise.u
-    obs_n, state_n = rollout(env, env_params, lambda o: policy_mean(o, z), noise, sigma0, 1)
-    return Samples(noise.u, z, obs_n[0], state_n[0])
 
 
 def fit_posterior(
@@ -146,29 +114,20 @@ class EvalResult(NamedTuple):
     mi_underlying_stderr: float
 
 
-def evaluate(
-    key: jax.Array,
-    env: Any,
-    env_params: Any,
-    policy_mean: Any,
-    phi: jax.Array,
-    sigma0: float,
-    skill_dim: int,
-    settings: EvalSettings,
-) -> EvalResult:
-    """Run the protocol: `settings.repeats` independent sample sets and posteriors.
+def evaluate(key: jax.Array, skillset: Skillset, settings: EvalSettings) -> EvalResult:
+    """Run the protocol on `skillset`: `settings.repeats` independent sample sets and posteriors.
 
     Compiled once per (env, env_params, sigma0, skill_dim, settings, policy function, shapes):
     a `policy_mean` that is a `jax.tree_util.Partial` (its arrays, e.g. π and the normaliser,
     as arguments) and φ are traced, so every checkpoint of a run shares the compiled code; any
     other callable is compiled again for each call."""
-    if not isinstance(policy_mean, jax.tree_util.Partial):
-        policy_mean = jax.tree_util.Partial(policy_mean)
+    if not isinstance(skillset.policy_mean, jax.tree_util.Partial):
+        partial = jax.tree_util.Partial(skillset.policy_mean)
+        skillset = dataclasses.replace(skillset, policy_mean=partial)
+    phi, skill_dim = skillset.phi, skillset.skill_dim
     pairs = []
     for k in jax.random.split(key, settings.repeats):
-        mi, k_f, smp = _observed_mi(
-            k, env, env_params, policy_mean, phi, sigma0, skill_dim, settings
-        )
+        mi, k_f, smp = _observed_mi(k, skillset, settings)
         # Where every observation is its state (four rooms, mountain car) the state's fit would
         # repeat the observation's on the same rows with the same key: reuse it.
         same = (
@@ -190,22 +149,13 @@ def evaluate(
     )
 
 
-@functools.partial(jax.jit, static_argnums=(1, 2, 5, 6, 7))
+@functools.partial(jax.jit, static_argnums=(2,))
 def _observed_mi(
-    k: jax.Array,
-    env: Any,
-    env_params: Any,
-    policy_mean: jax.tree_util.Partial,
-    phi: jax.Array,
-    sigma0: float,
-    skill_dim: int,
-    settings: EvalSettings,
+    k: jax.Array, skillset: Skillset, settings: EvalSettings
 ) -> tuple[jax.Array, jax.Array, Samples]:
     """One repeat: (held-out Ĩ of the observations, the fit's key, the samples)."""
     k_s, k_f = jax.random.split(k)
-    smp = sample_skillset(
-        k_s, env, env_params, policy_mean, phi, settings.samples, sigma0, skill_dim
-    )
+    smp = sample_skillset(k_s, skillset, settings.samples)
     return held_out_mi(k_f, smp.obs_n, smp.u, settings), k_f, smp
 
 

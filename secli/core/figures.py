@@ -21,7 +21,7 @@ def figure_sampler(
     """The jitted `(key, algorithm state) -> arrays` of a skillset's figures: `start` [U],
     `state_n` [num, U], `rep_state_n` [4, 12, U], `z` [4, d], `post_z` [4, 5, d], `frames`
     [4, n + 1, obs] and `phi` [] (U = underlying size).  The greedy skillset is built from the
-    traced state.  All rollouts share one scan (as `secli.core.evaluate.sample_skillset` draws
+    traced state.  All rollouts share one scan (as `secli.core.skillset.sample_skillset` draws
     them): the `num` i.i.d. skills first, then 12 of each of the 4 skills; a fresh posterior is
     fitted on the first."""
     d, rep = skill_dim, SKILLS * ROLLOUTS

@@ -24,14 +24,14 @@ No I/O; every function is jit-able.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
 
 from secli.core import posterior as post
-from secli.core.evaluate import EvalSettings, Samples, fit_posterior, sample_skillset
+from secli.core.evaluate import EvalSettings, fit_posterior
+from secli.core.skillset import Samples, Skillset, sample_skillset
 
 
 class Outcome(NamedTuple):
@@ -66,20 +66,10 @@ def random_skills(key: jax.Array, num: int, skill_dim: int) -> jax.Array:
     return jax.random.uniform(key, (num, skill_dim), jnp.float32, -1.0, 1.0)
 
 
-def execute(
-    key: jax.Array,
-    env: Any,
-    env_params: Any,
-    policy_mean: Callable[[jax.Array, jax.Array], jax.Array],
-    phi: jax.Array,
-    sigma0: float,
-    u: jax.Array,
-) -> jax.Array:
-    """Run unit skills u [N, d] once each from the start state: end underlying states [N, s]."""
-    smp = sample_skillset(
-        key, env, env_params, policy_mean, phi, u.shape[0], sigma0, u.shape[1], u=u
-    )
-    return smp.state_n
+def execute(key: jax.Array, skillset: Skillset, u: jax.Array) -> jax.Array:
+    """Run unit skills u [N, d] of `skillset` once each from the start state: end underlying
+    states [N, s]."""
+    return sample_skillset(key, skillset, u.shape[0], u=u).state_n
 
 
 def score(goal_space: Any, env_params: Any, goals: jax.Array, state_n: jax.Array) -> Outcome:
@@ -91,12 +81,7 @@ def score(goal_space: Any, env_params: Any, goals: jax.Array, state_n: jax.Array
 
 def oracle_skills(
     key: jax.Array,
-    env: Any,
-    env_params: Any,
-    policy_mean: Callable[[jax.Array, jax.Array], jax.Array],
-    phi: jax.Array,
-    sigma0: float,
-    skill_dim: int,
+    skillset: Skillset,
     goal_space: Any,
     goals: jax.Array,
     skills: int,
@@ -105,14 +90,13 @@ def oracle_skills(
     """Per goal, the best of `skills` uniformly drawn unit skills, each rolled out `rollouts`
     times (most rollouts reaching the goal, then smallest mean distance): [N, d]."""
     k_u, k_roll = jax.random.split(key)
-    u = random_skills(k_u, skills, skill_dim)
-    state_n = execute(
-        k_roll, env, env_params, policy_mean, phi, sigma0, jnp.repeat(u, rollouts, axis=0)
-    )
-    achieved = goal_space.goal_of(state_n, env_params).reshape(skills, rollouts, -1)
+    u = random_skills(k_u, skills, skillset.skill_dim)
+    state_n = execute(k_roll, skillset, jnp.repeat(u, rollouts, axis=0))
+    params = skillset.env_params
+    achieved = goal_space.goal_of(state_n, params).reshape(skills, rollouts, -1)
 
     def best(goal: jax.Array) -> jax.Array:
-        distance = goal_space.distance(goal, achieved, env_params)  # [M, R]
+        distance = goal_space.distance(goal, achieved, params)  # [M, R]
         hits = jnp.mean(distance <= goal_space.tolerance, axis=1)
         mean_distance = jnp.mean(distance, axis=1)
         return jnp.argmin(jnp.where(hits == hits.max(), mean_distance, jnp.inf))

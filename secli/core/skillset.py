@@ -9,6 +9,8 @@ actions are N(f_π(s, z), σ0²), then clipped or discretised by the environment
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
@@ -82,6 +84,54 @@ def rollout(
         env, env_params, mean_action, noise, sigma0, num_candidates, False
     )
     return obs_n, jax.vmap(jax.vmap(env.underlying))(state_n)
+
+
+@functools.partial(
+    jax.tree_util.register_dataclass,
+    data_fields=["policy_mean", "phi"],
+    meta_fields=["env", "env_params", "sigma0", "skill_dim"],
+)
+@dataclasses.dataclass(frozen=True)
+class Skillset:
+    """A skillset (φ, f_π) ready to roll out: what rollouts, evaluation, figures, downstream
+    agents and benchmarks take.
+
+    `policy_mean(obs [1, N, obs], z [N, d]) -> [1, N, action]`; `phi` the log half-side (scalar).
+    A pytree: `policy_mean` (a `jax.tree_util.Partial` to trace its arrays) and `phi` are its
+    leaves, the env, its params, σ0 and d are static.
+    """
+
+    env: Any
+    env_params: Any
+    policy_mean: Any
+    phi: jax.Array
+    sigma0: float
+    skill_dim: int
+
+
+class Samples(NamedTuple):
+    """Rollouts of one skillset: unit skills u [N, d], skills z [N, d], s_n obs and underlying."""
+
+    u: jax.Array
+    z: jax.Array
+    obs_n: jax.Array
+    state_n: jax.Array
+
+
+def sample_skillset(
+    key: jax.Array, skillset: Skillset, num: int, u: jax.Array | None = None
+) -> Samples:
+    """Roll out `num` skills of `skillset` from the start state; `u` [num, d] fixes the unit
+    skills (for repeated rollouts of the same skills), else they are drawn uniformly."""
+    sk = skillset
+    horizon = int(sk.env_params.horizon)
+    noise = sample_noise(key, num, sk.skill_dim, horizon, sk.env.action_size)
+    if u is not None:
+        noise = noise._replace(u=u)
+    z = jnp.exp(sk.phi) * noise.u
+    policy = sk.policy_mean
+    obs_n, state_n = rollout(sk.env, sk.env_params, lambda o: policy(o, z), noise, sk.sigma0, 1)
+    return Samples(noise.u, z, obs_n[0], state_n[0])
 
 
 def rollout_trajectory(

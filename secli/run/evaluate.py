@@ -21,8 +21,8 @@ from secli.core.evaluate import (
     EvalSettings,
     evaluate,
     posterior_image,
-    sample_skillset,
 )
+from secli.core.skillset import sample_skillset
 from secli.errors import DiskError, UserError
 from secli.run.failures import out_of_memory_named
 from secli.run.jsonl import read_records
@@ -62,21 +62,11 @@ def evaluate_run(
     cfg, run_dir, step, compiled, hp = sk.cfg, sk.run_dir, sk.update, sk.compiled, sk.cfg.method
     samples = cfg.eval.samples if samples is None else samples
     repeats = cfg.eval.repeats if repeats is None else repeats
-    phi, policy_mean = sk.phi, sk.policy_mean
     ckpt_dir = run_dir / CHECKPOINTS
     k_eval, k_export = jax.random.split(jax.random.PRNGKey(seed))
     settings = eval_settings(cfg, compiled.env, samples, repeats)
     with out_of_memory_named(cfg, f"eval.samples={samples}"):
-        result = evaluate(
-            k_eval,
-            compiled.env,
-            compiled.env_params,
-            policy_mean,
-            phi,
-            hp.sigma0,
-            hp.skill_dim,
-            settings,
-        )
+        result = evaluate(k_eval, sk.skillset, settings)
     bound = [r for r in read_records(run_dir / METRICS) if r["update"] <= step and "mi_train" in r]
     record = {
         "name": cfg.name,
@@ -111,15 +101,7 @@ def evaluate_run(
     show(record)
     failed = None
     if path is not None:
-        draw = functools.partial(
-            sample_skillset,
-            env=compiled.env,
-            env_params=compiled.env_params,
-            policy_mean=policy_mean,
-            phi=phi,
-            sigma0=hp.sigma0,
-            skill_dim=hp.skill_dim,
-        )
+        draw = functools.partial(sample_skillset, skillset=sk.skillset)
         try:
             _export(path, draw, k_export, samples, rep_skills, rep_rollouts, record)
         except OSError as e:

@@ -27,7 +27,8 @@ import jax.numpy as jnp
 
 from secli.core import posterior as post
 from secli.core import reach as rc
-from secli.core.evaluate import EvalSettings, sample_skillset
+from secli.core.evaluate import EvalSettings
+from secli.core.skillset import sample_skillset
 from secli.errors import UserError
 from secli.run.run_dir import CHECKPOINTS, Skillset, load_skillset
 
@@ -63,26 +64,20 @@ def reach_run(
     hp = sk.cfg.method
     training = _training_chooser(sk)
     settings = EvalSettings(samples=sk.cfg.eval.samples, repeats=1)
+    skillset = sk.skillset
 
     @jax.jit
     def measure(key: jax.Array) -> dict[str, rc.Outcome]:
         k_goal, k_obs, k_fresh, k_fit, k_rand, k_oracle, k_exec = jax.random.split(key, 7)
         g = rc.sample_goals(k_goal, goal_space, params, goals)
-        smp = sample_skillset(
-            k_fresh, env, params, sk.policy_mean, sk.phi, settings.samples, hp.sigma0, hp.skill_dim
-        )
+        smp = sample_skillset(k_fresh, skillset, settings.samples)
         fresh = rc.fit_goal_posterior(k_fit, goal_space, params, smp, settings)
         skills = {
             "fresh": fresh.skills(g),
             "random": rc.random_skills(k_rand, goals, hp.skill_dim),
             "oracle": rc.oracle_skills(
                 k_oracle,
-                env,
-                params,
-                sk.policy_mean,
-                sk.phi,
-                hp.sigma0,
-                hp.skill_dim,
+                skillset,
                 goal_space,
                 g,
                 oracle_skills,
@@ -97,7 +92,7 @@ def reach_run(
                 goal_space,
                 params,
                 g,
-                rc.execute(k_exec, env, params, sk.policy_mean, sk.phi, hp.sigma0, u),
+                rc.execute(k_exec, skillset, u),
             )
             for name, u in skills.items()
         }

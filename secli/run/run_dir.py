@@ -20,6 +20,7 @@ from typing import Any, NamedTuple
 import jax
 
 from secli.config import PipelineConfig, load_pipeline
+from secli.core.skillset import Skillset as CoreSkillset
 from secli.errors import UserError
 from secli.run.checkpoint import CheckpointGone, Checkpoints
 from secli.run.compiled import Compiled, compile_method
@@ -68,6 +69,13 @@ class Skillset(NamedTuple):
     phi: jax.Array  # scalar
     pi: jax.Array  # [|π|]
     policy_mean: Callable[[jax.Array, jax.Array], jax.Array]  # (obs [..., o], z [N, d]) -> actions
+
+    @property
+    def skillset(self) -> CoreSkillset:
+        """This checkpoint's greedy skillset as rollouts and evaluation take it."""
+        hp = self.cfg.method
+        env, params = self.compiled.env, self.compiled.env_params
+        return CoreSkillset(env, params, self.policy_mean, self.phi, hp.sigma0, hp.skill_dim)
 
 
 def load_skillset(target: str | Path, step: int | None = None) -> Skillset:
