@@ -368,3 +368,22 @@ def test_qr_density_is_the_fraction_of_coloured_cells(density: float) -> None:
         np.where(coloured[..., None], backgrounds, 0.0),
         np.where(coloured[..., None], first[:, None, None], 0.0),
     )
+
+
+@pytest.mark.parametrize("env_id", ["qr_nav", "qr_pnp"])
+def test_a_qr_grid_size_is_a_variant_class_with_static_sizes(env_id) -> None:
+    """`size` other than 12 gives a variant class whose `observation_size` and `image_shape`
+    are class attributes (never set per instance); the registered class keeps 12's."""
+    import copy
+
+    from secli.envs import env_class
+
+    cls, env = env_class(env_id), make(env_id, size=8)
+    assert isinstance(env, cls) and type(env) is type(make(env_id, size=8))
+    assert (type(env).observation_size, type(env).image_shape) == (192, (8, 8, 3))
+    assert not {"observation_size", "image_shape"} & set(vars(env))
+    assert (cls.observation_size, cls.image_shape) == (432, (12, 12, 3))
+    assert type(make(env_id)) is cls and type(copy.deepcopy(env)) is type(env)
+    obs, state = env.reset(jax.random.PRNGKey(0))
+    assert obs.shape == (192,) and env.resolve_params(None) is env.default_params
+    assert env.reset(jax.random.PRNGKey(0), env.default_params)[0].shape == (192,)

@@ -163,6 +163,10 @@ class Env:
         """The parameters this instance was made with (defaults plus `make` overrides)."""
         return self._params
 
+    def resolve_params(self, params: Any) -> Any:
+        """`params`, or `default_params` where None: what a method taking `params=None` uses."""
+        return self._params if params is None else params
+
     @property
     def horizon(self) -> int:
         """Default number of primitive steps n of one skill."""

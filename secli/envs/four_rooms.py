@@ -155,7 +155,7 @@ class FourRoomsNav(Env):
         self, key: jax.Array, params: Params | None = None
     ) -> tuple[jax.Array, FourRoomsNavState]:
         """Single start state (key unused): obs float32 [2] and state."""
-        p = self.default_params if params is None else params
+        p = self.resolve_params(params)
         state = FourRoomsNavState(
             centre=_room_centre(jnp.int32(p.start_room), p.room_centre),
             agent=jnp.zeros(2, jnp.float32),
@@ -170,7 +170,7 @@ class FourRoomsNav(Env):
         params: Params | None = None,
     ) -> tuple[jax.Array, FourRoomsNavState, jax.Array, jax.Array, dict]:
         """Move by action float32 [2] (Δx, Δy), then teleport to a random room."""
-        p = self.default_params if params is None else params
+        p = self.resolve_params(params)
         a = _clip_action(action)
         state = FourRoomsNavState(
             centre=_random_centre(key, p.room_centre),
@@ -243,7 +243,7 @@ class FourRoomsPnP(Env):
         self, key: jax.Array, params: Params | None = None
     ) -> tuple[jax.Array, FourRoomsPnPState]:
         """Single start state (key unused): obs float32 [4] and state."""
-        p = self.default_params if params is None else params
+        p = self.resolve_params(params)
         state = FourRoomsPnPState(
             centre=_room_centre(jnp.int32(p.start_room), p.room_centre),
             agent=jnp.zeros(2, jnp.float32),
@@ -259,7 +259,7 @@ class FourRoomsPnP(Env):
         params: Params | None = None,
     ) -> tuple[jax.Array, FourRoomsPnPState, jax.Array, jax.Array, dict]:
         """Action float32 [4]: agent (Δx, Δy), object (Δx, Δy); then a random shared room."""
-        p = self.default_params if params is None else params
+        p = self.resolve_params(params)
         a = _clip_action(action)
         near = jnp.sum((state.agent - state.obj) ** 2) <= p.reach**2
         obj = jnp.where(near, _move(state.obj, a[2:], p.step_size, p.room_half), state.obj)

@@ -74,7 +74,7 @@ def gymnax_class(name: str) -> type[Env]:
 
         def reset(self, key: jax.Array, params: Any = None) -> tuple[jax.Array, GymnaxState]:
             """The single start state (key unused): gymnax's reset with PRNGKey(reset_seed)."""
-            p = self.default_params if params is None else params
+            p = self.resolve_params(params)
             obs, env_state = inner.reset_env(jax.random.PRNGKey(p.reset_seed), inner_params)
             # Python scalars in gymnax's state (a step counter) become arrays: a scan carries it.
             state = GymnaxState(jax.tree.map(jnp.asarray, env_state), _flat(obs))

@@ -87,7 +87,7 @@ class MountainCar(Env):
         self, key: jax.Array, params: Params | None = None
     ) -> tuple[jax.Array, MountainCarState]:
         """Single start state (key unused): obs (position, velocity) float32 [2] and state."""
-        p = self.default_params if params is None else params
+        p = self.resolve_params(params)
         state = MountainCarState(jnp.float32(p.start_position), jnp.float32(p.start_velocity))
         return self.underlying(state), state
 
@@ -99,7 +99,7 @@ class MountainCar(Env):
         params: Params | None = None,
     ) -> tuple[jax.Array, MountainCarState, jax.Array, jax.Array, dict]:
         """Apply force action float32 [1] for `action_repeat` physics steps (key unused)."""
-        p = self.default_params if params is None else params
+        p = self.resolve_params(params)
         force = jnp.clip(jnp.asarray(action, jnp.float32)[0], -1.0, 1.0)
         position, velocity = jax.lax.fori_loop(
             0, p.action_repeat, lambda _, s: _physics(force, *s), tuple(state)

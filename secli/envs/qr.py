@@ -36,6 +36,7 @@ backgrounds (a skill's last observation has a fresh one).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterator, Mapping
 from typing import Any, ClassVar, NamedTuple
 
@@ -135,10 +136,11 @@ class QRNav(Env):
         "threshold": {"gt": 0, "le": 1},
     }
 
-    def __init__(self, params: NamedTuple | None = None) -> None:
-        super().__init__(params)
-        size = self.default_params.size
-        self.observation_size, self.image_shape = 3 * size**2, (size, size, 3)
+    def __new__(cls, params: NamedTuple | None = None) -> QRNav:
+        """An instance of `cls`, or of its variant for a grid `size` other than 12 (whose class
+        attributes `observation_size` and `image_shape` are that size's)."""
+        same = params is None or params.size == cls.image_shape[0]  # None: a copy's, or 12
+        return super().__new__(cls if same else _sized(cls, params.size))
 
     @classmethod
     def param_problems(cls, params: Mapping[str, Any]) -> Iterator[tuple[str, str]]:
@@ -151,7 +153,7 @@ class QRNav(Env):
 
     def reset(self, key: jax.Array, params: Params | None = None) -> tuple[jax.Array, QRNavState]:
         """Single start state (key unused): white-background obs float32 [432] and state."""
-        p = self.default_params if params is None else params
+        p = self.resolve_params(params)
         state = QRNavState(agent=jnp.asarray(p.agent_start, jnp.int32))
         return self._render(None, state, p), state
 
@@ -159,7 +161,7 @@ class QRNav(Env):
         self, key: jax.Array, state: QRNavState, action: jax.Array, params: Params | None = None
     ) -> tuple[jax.Array, QRNavState, jax.Array, jax.Array, dict]:
         """Move by action float32 [2] (horizontal, vertical); obs float32 [432]."""
-        p = self.default_params if params is None else params
+        p = self.resolve_params(params)
         state = self.transition(key, state, action, p)
         return self._render(key, state, p), state, jnp.float32(0.0), jnp.bool_(False), {}
 
@@ -167,12 +169,12 @@ class QRNav(Env):
         self, key: jax.Array, state: QRNavState, action: jax.Array, params: Params | None = None
     ) -> QRNavState:
         """`step`'s next state (key unused: only the background is random)."""
-        p = self.default_params if params is None else params
+        p = self.resolve_params(params)
         return QRNavState(agent=jnp.clip(state.agent + _moves(action, p.threshold), 0, p.size - 2))
 
     def background(self, key: jax.Array | None, params: Params | None = None) -> jax.Array:
         """The step's QR background float32 [size, size, 3]; all white when `key` is None."""
-        p = self.default_params if params is None else params
+        p = self.resolve_params(params)
         return _background(key, p.size, p.qr_density)
 
     def sprites(self, state: QRNavState, params: Params | None = None) -> Sprites:
@@ -184,7 +186,7 @@ class QRNav(Env):
 
         The dataset RIG's VAE is handed (paper appendix F).  float32 [432].
         """
-        p = self.default_params if params is None else params
+        p = self.resolve_params(params)
         k_cell, k_render = jax.random.split(key)
         cells = jax.random.randint(k_cell, (len(self.State._fields), 2), 0, p.size - 1)
         return self._render(k_render, self.State(*cells), p)
@@ -228,6 +230,14 @@ class QRNav(Env):
         return paint(self.background(key, p), self.sprites(state, p), self.sprite_shape)
 
 
+@functools.cache
+def _sized(cls: type[QRNav], size: int) -> type[QRNav]:
+    """`cls` on a `size` x `size` grid: a subclass whose image sizes are static class
+    attributes, as `Env` declares them."""
+    attrs = {"observation_size": 3 * size**2, "image_shape": (size, size, 3)}
+    return type(cls.__name__, (cls,), {**attrs, "__module__": cls.__module__})
+
+
 class QRPnP(QRNav):
     """QR navigation plus a 2x2 yellow object the agent moves while within reach."""
 
@@ -250,7 +260,7 @@ class QRPnP(QRNav):
 
     def reset(self, key: jax.Array, params: Params | None = None) -> tuple[jax.Array, QRPnPState]:
         """Single start state (key unused): white-background obs float32 [432] and state."""
-        p = self.default_params if params is None else params
+        p = self.resolve_params(params)
         state = QRPnPState(
             agent=jnp.asarray(p.agent_start, jnp.int32), obj=jnp.asarray(p.object_start, jnp.int32)
         )
@@ -260,7 +270,7 @@ class QRPnP(QRNav):
         self, key: jax.Array, state: QRPnPState, action: jax.Array, params: Params | None = None
     ) -> tuple[jax.Array, QRPnPState, jax.Array, jax.Array, dict]:
         """Action float32 [4]: agent (horizontal, vertical), object (horizontal, vertical)."""
-        p = self.default_params if params is None else params
+        p = self.resolve_params(params)
         state = self.transition(key, state, action, p)
         return self._render(key, state, p), state, jnp.float32(0.0), jnp.bool_(False), {}
 
@@ -268,7 +278,7 @@ class QRPnP(QRNav):
         self, key: jax.Array, state: QRPnPState, action: jax.Array, params: Params | None = None
     ) -> QRPnPState:
         """`step`'s next state (key unused: only the background is random)."""
-        p = self.default_params if params is None else params
+        p = self.resolve_params(params)
         near = jnp.sum((state.agent - state.obj) ** 2) <= p.reach**2
         obj_move = jnp.where(near, _moves(action[2:], p.threshold), 0)
         return QRPnPState(
