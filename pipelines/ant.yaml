@@ -19,7 +19,6 @@ method:
   skill_dim: 4                  # d (our choice)
   policy_hidden: [32]           # f_pi: (29 + 4) -> 32 -> 8; |pi| = 1352
   sigma0: 0.1                   # action noise std
-  posterior: candidate
   batch: 128                    # B skills per candidate per update
 
 train:

@@ -19,7 +19,6 @@ method:
   skill_dim: 2                  # d: 2-dim skills, as the paper's four-rooms figures
   policy_hidden: [32]           # f_pi: (s, z) 4 -> 32 tanh -> 2; |pi| = 226 (paper gives no size)
   sigma0: 0.1                   # action noise std (paper: "small fixed"; our choice)
-  posterior: candidate          # the paper's candidate posteriors; `current` is the eq. 7 ablation
   batch: 64                     # B skills per candidate per update
   perturb_std: 0.05             # sigma_p, antithetic perturbation of one policy parameter
   phi_bound: 1.0                # phi in (-1, 1): at the default 2, seeds 1, 2 pinned phi at 2 and

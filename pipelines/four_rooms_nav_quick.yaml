@@ -16,7 +16,6 @@ method:
   skill_dim: 2                  # d: 2-dim skills, as the paper's four-rooms figures
   policy_hidden: [32]           # f_pi: (s, z) 4 -> 32 tanh -> 2; |pi| = 226 (paper gives no size)
   sigma0: 0.1                   # action noise std (paper: "small fixed"; our choice)
-  posterior: candidate          # the paper's candidate posteriors; `current` is the eq. 7 ablation
   batch: 64                     # B skills per candidate per update
   perturb_std: 0.05             # sigma_p, antithetic perturbation of one policy parameter
   actor_lr: 1.0e-4              # Adam on f_lambda (its output layer moves pi ~1e-3 per update)

@@ -17,7 +17,6 @@ method:
   id: skillset_empowerment
   skill_dim: 4                  # d (our choice; the paper's QR figures use d = 4)
   policy_hidden: [32]           # f_pi hidden widths (the paper gives no size)
-  posterior: candidate          # the paper's candidate posteriors; `current` is the eq. 7 ablation
   batch: 128                     # B skills per candidate per update
 
 train:

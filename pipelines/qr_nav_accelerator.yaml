@@ -19,7 +19,6 @@ method:
   skill_dim: 4                  # d (our choice; the paper's QR figures use d = 4)
   net: mlp                      # an MLP over the normalised pixels (keypoint: see qr_nav.yaml)
   policy_hidden: [4]           # f_pi hidden widths (the paper gives no size)
-  posterior: candidate          # the paper's candidate posteriors; `current` is the eq. 7 ablation
   batch: 128                     # B skills per candidate per update
   policy_init_scale: 3.0        # initial actions must cross the +-1/3 move thresholds
   policy_skill_gain: 10.0       # z is 4 of 436 inputs: weight it like the pixels at init (docs/decisions.md)

@@ -24,7 +24,6 @@ method:
   posterior_keypoint_maps: 8    # the posteriors': one per corner of the RGB cube at init
   policy_hidden: [16]           # f_pi's MLP over (keypoints, z)
   posterior_hidden: [16]        # q_psi's MLP over its keypoints
-  posterior: candidate          # the paper's candidate posteriors; `current` is the eq. 7 ablation
   batch: 64                     # B skills per candidate per update
   policy_init_scale: 3.0        # initial actions must cross the +-1/3 move thresholds
   actor_lr_decay: updates       # cosine-decay the actors' rates over train.updates (the default)
