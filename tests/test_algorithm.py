@@ -15,7 +15,7 @@ from secli.config import load_pipeline
 from secli.core import posterior as post
 from secli.core.evaluate import NO_INFORMATION_PER_DIM, EvalSettings, evaluate, held_out_mi
 from secli.core.nets import MLPSpec, coordinates, init_mlp, mlp_apply, mlp_apply_perturbed
-from secli.core.skillset import fit_normalizer, rollout, sample_noise
+from secli.core.skillset import Skillset, fit_normalizer, rollout, sample_noise
 
 FAST_EVAL = EvalSettings(samples=4096, repeats=1, max_steps=6000, eval_every=200, patience=5)
 
@@ -72,12 +72,14 @@ def _score(algo, env, state):
     phi, pi = algo.greedy(state)
     r = evaluate(
         jax.random.PRNGKey(7),
-        env,
-        env.default_params,
-        lambda o, z: algo.policy_mean(pi, state.norm, o, z[None]),
-        phi,
-        algo.hp.sigma0,
-        algo.hp.skill_dim,
+        Skillset(
+            env,
+            env.default_params,
+            lambda o, z: algo.policy_mean(pi, state.norm, o, z[None]),
+            phi,
+            algo.hp.sigma0,
+            algo.hp.skill_dim,
+        ),
         FAST_EVAL,
     )
     return r.mi_nats
@@ -106,11 +108,9 @@ def test_critic_slopes_agree_with_finite_difference_gradient(smoke_pipeline, mod
         "method.actor_lr=0",
         "method.phi_actor_lr=0",
         "method.policy_hidden=[4]",
-        f"method.posterior={mode}",
-        f"method.critic={critic}",
-        f"method.candidate_fit={fit}",
+        f"method.posterior={mode}" if mode == "current" else f"method.candidate_fit={fit}",
+        "method.critic_rate=0.02" if critic == "linear" else "method.critic=mlp",
         "method.batch=64",
-        "method.critic_rate=0.02",
     )
     state = jax.jit(algo.init)(jax.random.PRNGKey(0))
     step = jax.jit(algo.update)
@@ -294,7 +294,7 @@ def test_actor_lr_decay_defaults_to_the_runs_length(smoke_pipeline):
     assert cfg.method.actor_lr_decay == "updates" and cfg.run_method.actor_lr_decay == 37
     pinned = load_pipeline(smoke_pipeline, ["train.updates=37", "method.actor_lr_decay=5"])
     assert pinned.run_method.actor_lr_decay == 5
-    with pytest.raises(TypeError, match="unresolved"):
+    with pytest.raises(TypeError, match="needs the run.s length"):
         SkillsetEmpowerment(cfg.env.make(), cfg.env.make().default_params, cfg.method)
 
 
@@ -357,12 +357,14 @@ def test_evaluate_known_answer_at_table_1_sizes():
     want = d * np.log(2.0) - 0.5 * d * np.log(2 * np.pi * np.e * sigma**2)
     r = evaluate(
         jax.random.PRNGKey(3),
-        _Echo(),
-        _Echo.Params(),
-        lambda obs, z: z[None] * np.exp(-phi),
-        jnp.float32(phi),
-        sigma,
-        d,
+        Skillset(
+            _Echo(),
+            _Echo.Params(),
+            lambda obs, z: z[None] * np.exp(-phi),
+            jnp.float32(phi),
+            sigma,
+            d,
+        ),
         EvalSettings(samples=16384, repeats=1),
     )
     print(f"phi {phi}: {r.mi_nats:.3f} nats, want {want:.3f}")
@@ -383,12 +385,7 @@ def test_mi_underlying_is_fitted_on_the_state_when_the_observation_differs():
     observation's fit (which it does only where every observation equals its state)."""
     r = evaluate(
         jax.random.PRNGKey(3),
-        _Blind(),
-        _Echo.Params(),
-        lambda obs, z: z[None],
-        jnp.float32(0.0),
-        0.1,
-        4,
+        Skillset(_Blind(), _Echo.Params(), lambda obs, z: z[None], jnp.float32(0.0), 0.1, 4),
         FAST_EVAL,
     )
     assert r.mi_nats < 0.0 < 4.0 < r.mi_underlying_nats, r

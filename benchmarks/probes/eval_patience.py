@@ -48,16 +48,7 @@ def main() -> None:
         base = eval_settings(sk.cfg, env, sk.cfg.eval.samples, args.repeats or sk.cfg.eval.repeats)
         for patience in args.patience:
             t0 = time.perf_counter()
-            r = evaluate(
-                key,
-                env,
-                sk.compiled.env_params,
-                sk.policy_mean,
-                sk.phi,
-                hp.sigma0,
-                hp.skill_dim,
-                base._replace(patience=patience),
-            )
+            r = evaluate(key, sk.skillset, base._replace(patience=patience))
             result = {
                 "update": sk.update,
                 "samples": base.samples,

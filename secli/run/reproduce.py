@@ -26,6 +26,7 @@ from typing import Any
 import yaml
 
 from secli.config import load_pipeline
+from secli.config.methods import form_of
 from secli.errors import UserError
 from secli.run import budgets, records, tables
 from secli.run.budgets import NO_CAP, RunSpec
@@ -53,8 +54,8 @@ def overrides(spec: RunSpec, seed: int) -> list[str]:
     own_decay = any(o.startswith("method.actor_lr_decay=") for o in spec.overrides)
     if NO_CAP in spec.overrides and not own_decay:
         own = load_pipeline(pipeline_path(spec))
-        if getattr(own.method, "actor_lr_decay", None) == "updates":
-            extra.append(f"method.actor_lr_decay={own.train.updates}")
+        if getattr(own.method, "actor_lr_decay", None) == "updates":  # pin it to the file's
+            extra.append(f"method.actor_lr_decay={own.method.decay_length(own.train.updates)}")
     return [*spec.overrides, *extra, f"seed={seed}"]
 
 
@@ -190,7 +191,7 @@ def record_of(
     wall = [r["wall_s"] for r in read_records(where / METRICS) if r["update"] <= step]
     prov = records.provenance()
     method = config["method"]["id"]
-    if method == budgets.OURS and config["method"].get("posterior") == "current":
+    if method == budgets.OURS and form_of(config["method"].get("posterior")) == "current":
         method = EQ7
     return records.Record(
         version=records.SCHEMA_VERSION,
