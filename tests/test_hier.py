@@ -38,9 +38,9 @@ def test_reach_offset_rewards_in_room_distance() -> None:
     task = TASKS["four_rooms_nav:reach_offset"]
     _, state = env.reset(jax.random.PRNGKey(0))
     state = state._replace(agent=jnp.array([1.0, 2.0]), centre=jnp.array([6.0, -6.0]))
-    reward, success = task.skill_end_reward(state, jnp.array([1.3, 2.4]), env.default_params)
+    reward, success, _ = task.skill_end_reward(state, jnp.array([1.3, 2.4]), env.default_params)
     assert float(reward) == pytest.approx(-0.5) and bool(success)
-    reward, success = task.skill_end_reward(state, jnp.array([1.0, 3.0]), env.default_params)
+    reward, success, _ = task.skill_end_reward(state, jnp.array([1.0, 3.0]), env.default_params)
     assert float(reward) == pytest.approx(-1.0) and not bool(success)
     goals = jax.vmap(task.sample_goal, (0, None))(
         jax.random.split(jax.random.PRNGKey(1), 1000), env.default_params
@@ -68,7 +68,7 @@ def test_reach_flag_is_gymnasiums_reward() -> None:
         _, state, *_ = env.step(
             jax.random.PRNGKey(1), state, jnp.asarray(action), env.default_params
         )
-        reward, success = task.step_reward(
+        reward, success, _ = task.step_reward(
             jnp.asarray(action), state, jnp.zeros(0), env.default_params
         )
         rewards.append(float(reward))
@@ -277,7 +277,7 @@ def test_reach_flag_at_the_shipped_action_repeat_is_ten_gymnasium_steps() -> Non
             gym_reward += r - 100.0 * terminated  # Gymnasium pays the +100 at every step there
         gym_reward += 100.0 * reached
         state = step(state, jnp.asarray(action))
-        reward, success = reward_of(jnp.asarray(action), state)
+        reward, success, _ = reward_of(jnp.asarray(action), state)
         np.testing.assert_allclose(
             [state.position, state.velocity], gym_env.state, rtol=0, atol=1e-5, err_msg=str(k)
         )

@@ -107,7 +107,7 @@ def test_the_downstream_tasks_and_the_goal_space_agree(task: str, env_id: str, s
         else:
             states = FourRoomsPnPState(centre, jnp.zeros_like(near), near)
         achieved = space.goal_of(jax.vmap(env.underlying)(states), p)
-    _, task_success = jax.vmap(t.skill_end_reward, (0, 0, None))(states, goals, p)
+    _, task_success, _ = jax.vmap(t.skill_end_reward, (0, 0, None))(states, goals, p)
     space_success = space.success(goals, achieved, p)
     assert 0.1 < float(space_success.mean()) < 0.9
     np.testing.assert_array_equal(task_success, space_success)

@@ -7,8 +7,8 @@ chooses primitive actions itself, executed with the same N(0, σ0²) actuator no
 have (so neither agent acts more precisely than the other; the domain then clips).  Both are
 `DecisionEnv`s for `secli.core.ppo`, with the same task (`secli.core.tasks`), episode length
 (`skills_per_episode` times n primitive steps) and observation: the domain's normalised
-observation, the goal divided by the task's scale, and the fraction of the episode's decisions
-taken.
+observation, the task's observed goal (`Task.observe_goal`), and the fraction of the
+episode's decisions taken.  A task may advance its goal (a sequence of goals) as it rewards.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ class AgentState(NamedTuple):
 
     env_state: Any
     obs: jax.Array  # raw domain observation [obs_size]
-    goal: jax.Array  # [goal_size]
+    goal: jax.Array  # [goal_size], the task's state (`secli.core.tasks.Task`)
     t: jax.Array  # int32, decisions taken
 
 
@@ -45,10 +45,10 @@ class _Episodes:
     ) -> None:
         self.env, self.env_params, self.task = env, env_params, task
         self.normalize, self.limit = normalize, limit
-        self.obs_size = env.observation_size + task.goal_size + 1
+        self.obs_size = env.observation_size + task.observed_size + 1
 
     def observe(self, st: AgentState) -> jax.Array:
-        goal = st.goal / self.task.goal_scale(self.env_params)
+        goal = self.task.observe_goal(st.goal, self.env_params)
         used = (st.t / self.limit).astype(jnp.float32)[None]
         return jnp.concatenate([self.normalize(st.obs), goal, used])
 
@@ -63,8 +63,8 @@ class _Episodes:
     def primitive(self, key: jax.Array, st: AgentState, action: jax.Array):
         """One primitive step: (state after it, its task reward, success)."""
         obs, env_state, *_ = self.env.step(key, st.env_state, action, self.env_params)
-        reward, success = self.task.step_reward(action, env_state, st.goal, self.env_params)
-        return st._replace(env_state=env_state, obs=obs), reward, success
+        reward, success, goal = self.task.step_reward(action, env_state, st.goal, self.env_params)
+        return st._replace(env_state=env_state, obs=obs, goal=goal), reward, success
 
 
 def skill_agent_env(
@@ -98,8 +98,8 @@ def skill_agent_env(
 
         init = (st, jnp.float32(0.0), jnp.bool_(False))
         (st, ret, succeeded), _ = jax.lax.scan(body, init, jax.random.split(key, n))
-        r_end, success_end = task.skill_end_reward(st.env_state, st.goal, env_params)
-        st = st._replace(t=st.t + 1)
+        r_end, success_end, goal = task.skill_end_reward(st.env_state, st.goal, env_params)
+        st = st._replace(goal=goal, t=st.t + 1)
         success = succeeded | success_end
         done = success | (st.t >= skills_per_episode)
         return ep.observe(st), st, ret + jnp.where(succeeded, 0.0, r_end), done, success
@@ -124,8 +124,9 @@ def flat_agent_env(
         eps = jax.random.normal(k_eps, (env.action_size,), jnp.float32)
         st, reward, success = ep.primitive(k_env, st, action + sigma0 * eps)
         st = st._replace(t=st.t + 1)
-        r_end, success_end = task.skill_end_reward(st.env_state, st.goal, env_params)
+        r_end, success_end, goal = task.skill_end_reward(st.env_state, st.goal, env_params)
         skill_end = st.t % n == 0
+        st = st._replace(goal=jnp.where(skill_end, goal, st.goal))
         success = success | (skill_end & success_end)
         reward = reward + jnp.where(skill_end, r_end, 0.0)
         done = success | (st.t >= skills_per_episode * n)

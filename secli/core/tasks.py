@@ -17,6 +17,18 @@ Tasks (ENV:TASK):
   given (unclipped, as Gymnasium) per physics step and +100 on reaching the flag (x >= 0.45 with
   v >= 0, checked after each primitive step of `action_repeat` physics steps); success there.
 
+Sparse tasks (reward only on reaching a goal, no distance shaping; episode length fixed by the
+task, `Task.skills_per_episode`):
+
+- four_rooms_nav:visit_offsets -- three in-room offsets g1, g2, g3 ~ U[-room_half, room_half]^2
+  (independent) per episode, to be visited in that order; at each skill end, reward 1 if the
+  agent's offset is within 0.5 of the current goal, which then advances to the next; success
+  once g3 is reached.  The agent observes the current goal and how many are done.  8 skills per
+  episode: one skill moves at most n·step_size = 5 units per axis, two in-room offsets can be
+  10 apart, so a leg takes one or two skills (three to six for the three), plus two to spare.
+- four_rooms_pnp:place_object_sparse -- place_object with reward 1 on success and 0 elsewhere;
+  4 skills per episode, as the dense task's shipped pipelines.
+
 The four-rooms and qr_nav tasks draw the goals of their domain's goal space (`Env.goal_space`,
 which `secli reach` uses) and succeed on its test; tests/test_reach.py checks that they agree.
 """
@@ -31,50 +43,97 @@ import jax.numpy as jnp
 
 GOAL_TOLERANCE = 0.5  # four rooms: success radius around the goal offset
 FLAG_POSITION, FLAG_VELOCITY = 0.45, 0.0  # Gymnasium MountainCarContinuous-v0
+VISITS = 3  # visit_offsets: goals per episode
+
+Outcome = tuple[jax.Array, jax.Array, jax.Array]
+"""(reward float32, success bool, the goal afterwards [goal_size])."""
 
 
 class Task(NamedTuple):
     """One downstream task of a domain.
 
-    sample_goal(key, params) -> goal float32 [goal_size]; goal_scale divides the goal in the
-    agent's observation.  step_reward(action, next_state, goal, params) and
-    skill_end_reward(state, goal, params) return (reward float32, success bool).
+    The goal is the task's per-episode state: sample_goal(key, params) -> goal float32
+    [goal_size]; the agent observes observe_goal(goal, params) -> float32 [observed_size] (scaled
+    to about [-1, 1]).  step_reward(action, next_state, goal, params) and
+    skill_end_reward(state, goal, params) return an `Outcome` (a sequential task advances its
+    goal there).  skills_per_episode: the task's episode length in skills, or None for the run's
+    `hier_policy.skills_per_episode`.
     """
 
     env_id: str
     name: str
     goal_size: int
-    goal_scale: Callable[[Any], float]
+    observed_size: int
+    observe_goal: Callable[[jax.Array, Any], jax.Array]
     sample_goal: Callable[[jax.Array, Any], jax.Array]
-    step_reward: Callable[[jax.Array, Any, jax.Array, Any], tuple[jax.Array, jax.Array]]
-    skill_end_reward: Callable[[Any, jax.Array, Any], tuple[jax.Array, jax.Array]]
+    step_reward: Callable[[jax.Array, Any, jax.Array, Any], Outcome]
+    skill_end_reward: Callable[[Any, jax.Array, Any], Outcome]
+    skills_per_episode: int | None = None
 
     @property
     def qualified_name(self) -> str:
         return f"{self.env_id}:{self.name}"
 
 
-def _no_reward(*_: Any) -> tuple[jax.Array, jax.Array]:
-    return jnp.float32(0.0), jnp.bool_(False)
+def _no_step_reward(action: jax.Array, state: Any, goal: jax.Array, p: Any) -> Outcome:
+    return jnp.float32(0.0), jnp.bool_(False), goal
+
+
+def _no_end_reward(state: Any, goal: jax.Array, p: Any) -> Outcome:
+    return jnp.float32(0.0), jnp.bool_(False), goal
+
+
+def _scaled(scale: Callable[[Any], float]) -> Callable[[jax.Array, Any], jax.Array]:
+    return lambda goal, p: goal / scale(p)
 
 
 def _offset_goal(key: jax.Array, p: Any) -> jax.Array:
     return jax.random.uniform(key, (2,), jnp.float32, -p.room_half, p.room_half)
 
 
-def _distance_reward(position: jax.Array, goal: jax.Array, tolerance: float):
+def _distance_reward(position: jax.Array, goal: jax.Array, tolerance: float) -> Outcome:
     distance = jnp.linalg.norm(position - goal)
-    return -distance, distance <= tolerance
+    return -distance, distance <= tolerance, goal
+
+
+def _sparse_reward(position: jax.Array, goal: jax.Array, tolerance: float) -> Outcome:
+    reached = jnp.linalg.norm(position - goal) <= tolerance
+    return reached.astype(jnp.float32), reached, goal
+
+
+def _visit_goals(key: jax.Array, p: Any) -> jax.Array:
+    """[g1, g2, g3, done] float32 [2·VISITS + 1]: the offsets in order, none visited yet."""
+    goals = jax.random.uniform(key, (2 * VISITS,), jnp.float32, -p.room_half, p.room_half)
+    return jnp.concatenate([goals, jnp.zeros(1, jnp.float32)])
+
+
+def _current_visit(goal: jax.Array) -> jax.Array:
+    """The offset [2] to visit next (the last one once all are done)."""
+    k = jnp.minimum(goal[-1], VISITS - 1).astype(jnp.int32)
+    return jax.lax.dynamic_slice(goal, (2 * k,), (2,))
+
+
+def _observe_visit(goal: jax.Array, p: Any) -> jax.Array:
+    """[current offset / room_half, visits done / VISITS] [3]."""
+    return jnp.concatenate([_current_visit(goal) / p.room_half, goal[-1:] / VISITS])
+
+
+def _visit_reward(state: Any, goal: jax.Array, p: Any) -> Outcome:
+    """Reward 1 when the agent's offset is within tolerance of the current goal, which then
+    advances; success once the last is reached."""
+    reached = jnp.linalg.norm(state.agent - _current_visit(goal)) <= GOAL_TOLERANCE
+    done = goal[-1] + reached.astype(jnp.float32)
+    return reached.astype(jnp.float32), reached & (done >= VISITS), goal.at[-1].set(done)
 
 
 def _cell_goal(key: jax.Array, p: Any) -> jax.Array:
     return jax.random.randint(key, (2,), 0, p.size - 1).astype(jnp.float32)
 
 
-def _flag_reward(action: jax.Array, state: Any, goal: jax.Array, p: Any):
+def _flag_reward(action: jax.Array, state: Any, goal: jax.Array, p: Any) -> Outcome:
     a = jnp.asarray(action, jnp.float32)[0]  # unclipped: Gymnasium penalises the raw action
     at_flag = (state.position >= FLAG_POSITION) & (state.velocity >= FLAG_VELOCITY)
-    return -0.1 * a**2 * p.action_repeat + 100.0 * at_flag, at_flag
+    return -0.1 * a**2 * p.action_repeat + 100.0 * at_flag, at_flag, goal
 
 
 _TASKS = (
@@ -82,37 +141,63 @@ _TASKS = (
         "four_rooms_nav",
         "reach_offset",
         2,
-        lambda p: p.room_half,
+        2,
+        _scaled(lambda p: p.room_half),
         _offset_goal,
-        _no_reward,
+        _no_step_reward,
         lambda s, g, p: _distance_reward(s.agent, g, GOAL_TOLERANCE),
+    ),
+    Task(
+        "four_rooms_nav",
+        "visit_offsets",
+        2 * VISITS + 1,
+        3,
+        _observe_visit,
+        _visit_goals,
+        _no_step_reward,
+        _visit_reward,
+        skills_per_episode=8,
     ),
     Task(
         "four_rooms_pnp",
         "place_object",
         2,
-        lambda p: p.room_half,
+        2,
+        _scaled(lambda p: p.room_half),
         _offset_goal,
-        _no_reward,
+        _no_step_reward,
         lambda s, g, p: _distance_reward(s.obj, g, GOAL_TOLERANCE),
+    ),
+    Task(
+        "four_rooms_pnp",
+        "place_object_sparse",
+        2,
+        2,
+        _scaled(lambda p: p.room_half),
+        _offset_goal,
+        _no_step_reward,
+        lambda s, g, p: _sparse_reward(s.obj, g, GOAL_TOLERANCE),
+        skills_per_episode=4,
     ),
     Task(
         "qr_nav",
         "reach_cell",
         2,
-        lambda p: p.size / 2,
+        2,
+        _scaled(lambda p: p.size / 2),
         _cell_goal,
-        _no_reward,
+        _no_step_reward,
         lambda s, g, p: _distance_reward(s.agent.astype(jnp.float32), g, 0.0),
     ),
     Task(
         "mountain_car",
         "reach_flag",
         0,
-        lambda p: 1.0,
+        0,
+        _scaled(lambda p: 1.0),
         lambda key, p: jnp.zeros(0, jnp.float32),
         _flag_reward,
-        _no_reward,
+        _no_end_reward,
     ),
 )
 TASKS: dict[str, Task] = {t.qualified_name: t for t in _TASKS}
