@@ -484,25 +484,74 @@ def hier_policy(
             show_default=False,
         ),
     ] = None,
-    seed: Annotated[int, typer.Option(min=0, help="Random seed of the agents.")] = 0,
+    seed: Annotated[
+        list[int] | None,
+        typer.Option(
+            min=0,
+            help=r"PPO seed of the agents; repeat it (--seed 0 --seed 1 --seed 2) to train each"
+            r" agent once per seed and report the mean \[default: 0].",
+            show_default=False,
+        ),
+    ] = None,
+    vic: Annotated[
+        Path | None,
+        typer.Option(
+            help="A VIC run directory of the same domain: adds an agent over its skillset.",
+            show_default=False,
+        ),
+    ] = None,
     out: Annotated[
         Path | None,
         typer.Option(help=r"Output folder \[default: RUN_DIR/hier/<task>/].", show_default=False),
     ] = None,
+    record: Annotated[
+        Path | None,
+        typer.Option(
+            help="Also append the result as one JSON line to this records file"
+            " (secli.run.result_records; checked before anything runs).",
+            show_default=False,
+        ),
+    ] = None,
 ) -> None:
     """Train a hierarchical agent whose actions are the run's skills (appendix E).
 
-    Trains three PPO agents on the task for the same number of primitive
-    environment steps: over the latest skillset, over the untrained (update 0)
-    skillset, and a flat agent on primitive actions.  Writes summary.json
-    (final success rates and returns, training curves), curves.png and the
-    agents' parameters (orbax) into the output folder.
+    Trains PPO agents on the task for the same number of primitive environment
+    steps: over the latest skillset, over the untrained (update 0) skillset,
+    over a VIC run's skillset (with --vic), and a flat agent on primitive
+    actions.  Writes summary.json (final success rates and returns, training
+    curves; means over the seeds and per seed), curves.png and the agents'
+    parameters (orbax) into the output folder.
 
-    Example: secli hier-policy checkpoints/four_rooms_nav_quick/seed-0 --task reach_offset
+    Example: secli hier-policy checkpoints/four_rooms_nav_quick/seed-0 --task visit_offsets
+    --vic checkpoints/vic_four_rooms_nav_quick/seed-0 --seed 0 --seed 1 --seed 2
     """
+    from secli.run import result_records
     from secli.run.hier_policy import hier_policy_run
 
-    _print_hier(hier_policy_run(run_dir, task=task, iterations=iterations, seed=seed, out=out))
+    seeds = seed or [0]
+    _check_records_file(record)
+    summary = hier_policy_run(
+        run_dir, task=task, iterations=iterations, seed=seeds, vic=vic, out=out
+    )
+    _print_hier(summary)
+    if record is not None:
+        task_name = summary["task"].split(":")[1]
+        options = [f"--task {task_name}", f"--iterations {summary['iterations']}"]
+        options += [f"--seed {s}" for s in seeds] + ([f"--vic {vic}"] if vic else [])
+        command = f"secli hier-policy {run_dir} {' '.join(options)}"
+        result_records.append(record, result_records.hier_record(summary, command))
+        typer.echo(f"  recorded: {record}")
+
+
+def _check_records_file(record: Path | None) -> None:
+    """A records file the result can be appended to: a `UserError` naming it before any work."""
+    from secli.run import result_records
+
+    if record is None:
+        return
+    if record.exists() and not record.is_file():
+        raise UserError(f"--record {record}: not a file; give a .jsonl file path")
+    result_records.read(record)  # a file that is not records is named, with its line
 
 
 @command
@@ -868,7 +917,8 @@ def _print_figures(paths: list[Path]) -> None:
 def _print_hier(s: dict[str, Any]) -> None:
     lines = [
         f"{s['task']} over {s['run_dir']} (skillset update {s['update']}),"
-        f" {s['primitive_steps']} primitive steps per agent:"
+        f" {s['primitive_steps']} primitive steps per agent"
+        + (f", mean of seeds {', '.join(map(str, s['seeds']))}:" if len(s["seeds"]) > 1 else ":")
     ]
     lines += [
         f"  {name:<10} success {a['success']:.3f}  return {a['return']:.3f}"
@@ -901,6 +951,14 @@ def reach(
     json_output: Annotated[
         bool, typer.Option("--json", help="Print one JSON object instead of the summary.")
     ] = False,
+    record: Annotated[
+        Path | None,
+        typer.Option(
+            help="Also append the result as one JSON line to this records file"
+            " (secli.run.result_records; checked before anything runs).",
+            show_default=False,
+        ),
+    ] = None,
 ) -> None:
     """Zero-shot goal reaching: goals mapped to skills, executed once each.
 
@@ -918,8 +976,10 @@ def reach(
     """
     import json
 
+    from secli.run import result_records
     from secli.run.reach import reach_run
 
+    _check_records_file(record)
     r = reach_run(
         run_dir,
         step=step,
@@ -932,6 +992,13 @@ def reach(
         typer.echo(json.dumps(r))
     else:
         _print_reach(r)
+    if record is not None:
+        options = f"--goals {goals} --seed {seed}" + (f" --step {step}" if step is not None else "")
+        command = f"secli reach {run_dir} {options} --json"
+        where = Path(r["checkpoint"]).parents[1]  # the run directory
+        result_records.append(record, result_records.reach_record(r, where, command))
+        if not json_output:
+            typer.echo(f"  recorded: {record}")
 
 
 def _print_reach(r: dict[str, Any]) -> None:

@@ -1,14 +1,19 @@
 """The `hier_policy` stage: downstream agents over a run's skillset (paper appendix E).
 
-Three PPO agents learn the same task (`secli.core.tasks`) for the same number of primitive steps:
+PPO agents learn the same task (`secli.core.tasks`) for the same number of primitive steps:
 `trained` chooses skills of the run's latest skillset, `untrained` skills of its update-0
-skillset, `flat` primitive actions.  Writes into OUT (default `RUN_DIR/hier/<task>/`):
+skillset, `vic` (when a VIC run of the same domain is given) skills of that run's latest
+skillset, `flat` primitive actions.  Each agent trains once per PPO seed.  Writes into OUT
+(default `RUN_DIR/hier/<task>/`):
 
     summary.json   per agent: final success rate and return of the deterministic policy over
-                   `eval_episodes` episodes, and the training curve (per iteration: primitive
-                   steps so far, mean return and success rate of the episodes that ended)
-    curves.png     success rate and return against primitive steps, one line per agent
-    policies/      orbax checkpoint of the three agents' parameters {agent: Params}
+                   `eval_episodes` episodes (mean over the seeds, and per seed), and the
+                   training curve (per iteration: primitive steps so far, mean return and
+                   success rate of the episodes that ended; mean over the seeds, and per seed)
+    curves.png     success rate and return against primitive steps, one line per agent (the
+                   mean over the seeds, the band their range)
+    policies/      orbax checkpoint of the agents' parameters: {agent: Params} for one seed,
+                   {agent: {seed-S: Params}} for several
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ import json
 import math
 import shutil
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +36,8 @@ from secli.core.tasks import known_tasks, resolve_task
 from secli.errors import UserError
 from secli.run.run_dir import Skillset, load_skillset
 
-AGENTS = ("trained", "untrained", "flat")
+AGENTS = ("trained", "untrained", "flat", "vic")
+"""Agent names, in their seed-offset order (agent i trains with PRNG key seed + 1000·i)."""
 
 
 def hier_policy_run(
@@ -38,14 +45,18 @@ def hier_policy_run(
     *,
     task: str | None = None,
     iterations: int | None = None,
-    seed: int = 0,
+    seed: int | list[int] = 0,
+    vic: str | Path | None = None,
     out: str | Path | None = None,
     log: Any = print,
 ) -> dict[str, Any]:
-    """Train and compare the three agents on a run's skillsets; returns the summary record.
+    """Train and compare the agents on a run's skillsets; returns the summary record.
 
-    `task`/`iterations` default to the run's `hier_policy` section; `log(line)` reports progress.
+    `task`/`iterations` default to the run's `hier_policy` section; `seed` is one PPO seed or a
+    list of them; `vic` a VIC run directory of the same domain (adds the `vic` agent);
+    `log(line)` reports progress.
     """
+    seeds = [seed] if isinstance(seed, int) else list(dict.fromkeys(seed))
     sk = load_skillset(target)
     cfg = sk.cfg
     hp = cfg.hier_policy
@@ -57,6 +68,8 @@ def hier_policy_run(
     out = Path(out) if out is not None else sk.run_dir / "hier" / chosen.name
     if out.exists() and not out.is_dir():
         raise UserError(f"--out {out}: is a file; give a directory")
+    vic_sk = None if vic is None else _vic_skillset(vic, sk)
+    skills = chosen.skills_per_episode or hp.skills_per_episode  # the task's, else the run's
     n = int(sk.compiled.env_params.horizon)
     settings = PPOSettings(
         num_envs=hp.num_envs,
@@ -69,59 +82,111 @@ def hier_policy_run(
         init_log_std=hp.init_log_std,
     )
     envs = {
-        "trained": _skill_env(sk, chosen, hp.skills_per_episode),
-        "untrained": _skill_env(load_skillset(sk.run_dir, 0), chosen, hp.skills_per_episode),
+        "trained": _skill_env(sk, chosen, skills),
+        "untrained": _skill_env(load_skillset(sk.run_dir, 0), chosen, skills),
         "flat": flat_agent_env(
             sk.compiled.env,
             sk.compiled.env_params,
             chosen,
             sk.state.norm,
             cfg.method.sigma0,
-            hp.skills_per_episode,
+            skills,
         ),
     }
+    if vic_sk is not None:
+        envs["vic"] = _skill_env(vic_sk, chosen, skills)
     steps_per_iteration = hp.num_envs * hp.rollout_skills * n
     summary: dict[str, Any] = {
         "run_dir": str(sk.run_dir),
+        "env": cfg.env.id,
+        "method": cfg.method.id,
         "update": sk.update,
         "task": chosen.qualified_name,
-        "seed": seed,
+        "seed": seeds[0],
+        "seeds": seeds,
         "iterations": iterations,
         "primitive_steps": iterations * steps_per_iteration,
-        "skills_per_episode": hp.skills_per_episode,
+        "skills_per_episode": skills,
         "skill_steps": n,
+        "vic_run_dir": None if vic_sk is None else str(vic_sk.run_dir),
+        "vic_update": None if vic_sk is None else vic_sk.update,
         "agents": {},
     }
-    policies = {}
-    for i, (name, env) in enumerate(envs.items()):
+    policies: dict[str, Any] = {}
+    for name, env in envs.items():
         flat = name == "flat"
         agent_settings = settings._replace(rollout_len=settings.rollout_len * (n if flat else 1))
-        start = time.perf_counter()
-        params, curve, final = _train_agent(
-            env,
-            agent_settings,
-            jax.random.PRNGKey(seed + 1000 * i),
-            iterations,
-            hp.eval_episodes,
-            hp.skills_per_episode * (n if flat else 1),
-        )
-        policies[name] = params
-        summary["agents"][name] = {
-            "success": final["success"],
-            "return": final["return"],
-            "train_s": time.perf_counter() - start,
-            "curve": [
-                {"primitive_steps": (k + 1) * steps_per_iteration, **point}
-                for k, point in enumerate(curve)
-            ],
-        }
-        log(f"hier-policy: {name} agent trained ({summary['agents'][name]['train_s']:.0f} s)")
+        runs, params_of = [], {}
+        for s in seeds:
+            start = time.perf_counter()
+            params, curve, final = _train_agent(
+                env,
+                agent_settings,
+                jax.random.PRNGKey(s + 1000 * AGENTS.index(name)),
+                iterations,
+                hp.eval_episodes,
+                skills * (n if flat else 1),
+            )
+            params_of[f"seed-{s}"] = params
+            runs.append(
+                {"seed": s, **final, "train_s": time.perf_counter() - start, "curve": curve}
+            )
+            log(
+                f"hier-policy: {name} agent, seed {s}: success {final['success']:.3f}"
+                f" ({runs[-1]['train_s']:.0f} s)"
+            )
+        policies[name] = params_of[f"seed-{seeds[0]}"] if len(seeds) == 1 else params_of
+        summary["agents"][name] = _agent_summary(runs, steps_per_iteration)
     out.mkdir(parents=True, exist_ok=True)
     _save_policies(out / "policies", policies)
     summary["figure"] = str(_plot(summary, out / "curves.png"))
     (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n", encoding="utf-8")
     summary["summary"] = str(out / "summary.json")
     return summary
+
+
+def _vic_skillset(vic: str | Path, sk: Skillset) -> Skillset:
+    """The VIC run's latest skillset, refused unless it is VIC on the same domain and n."""
+    other = load_skillset(vic)
+    if other.cfg.method.id != "vic":
+        raise UserError(f"--vic {vic}: a {other.cfg.method.id} run; give a VIC run directory")
+    same = (other.cfg.env.id, other.compiled.env_params) == (sk.cfg.env.id, sk.compiled.env_params)
+    if not same:
+        raise UserError(
+            f"--vic {vic}: its environment ({other.cfg.env.id}, {other.compiled.env_params})"
+            f" is not the run's ({sk.cfg.env.id}, {sk.compiled.env_params}); give a VIC run of"
+            " the same domain"
+        )
+    return other
+
+
+def _agent_summary(runs: list[dict[str, Any]], steps_per_iteration: int) -> dict[str, Any]:
+    """Means over the seeds' `runs` (final success/return, the curve point by point), and the
+    runs themselves (`per_seed`, curves included)."""
+
+    def mean(values: list[float | None]) -> float | None:
+        known = [v for v in values if v is not None]
+        return float(np.mean(known)) if known else None
+
+    curve = [
+        {
+            "primitive_steps": (k + 1) * steps_per_iteration,
+            **{key: mean([r["curve"][k][key] for r in runs]) for key in ("return", "success")},
+        }
+        for k in range(len(runs[0]["curve"]))
+    ]
+    for r in runs:
+        r["curve"] = [
+            {"primitive_steps": (k + 1) * steps_per_iteration, **point}
+            for k, point in enumerate(r["curve"])
+        ]
+    return {
+        "success": float(np.mean([r["success"] for r in runs])),
+        "return": float(np.mean([r["return"] for r in runs])),
+        "train_s": float(sum(r["train_s"] for r in runs)),
+        "curve": curve,
+        "per_seed": runs,
+    }
 
 
 def _skill_env(sk: Skillset, task: Any, skills_per_episode: int) -> DecisionEnv:
@@ -183,19 +248,34 @@ def _plot(summary: dict[str, Any], path: Path) -> Path:
 
     fig = Figure(figsize=(10, 4), layout="constrained")
     axes = fig.subplots(1, 2)
+    seeds = len(summary["seeds"])
     for name, agent in summary["agents"].items():
         x = [p["primitive_steps"] for p in agent["curve"]]
         for ax, key in zip(axes, ("success", "return"), strict=True):
             y = [np.nan if p[key] is None else p[key] for p in agent["curve"]]
-            ax.plot(x, y, label=f"{name} (deterministic eval {agent[key]:.2f})")
+            (line,) = ax.plot(x, y, label=f"{name} (deterministic eval {agent[key]:.2f})")
+            if seeds > 1:
+                per = np.array(
+                    [
+                        [np.nan if p[key] is None else p[key] for p in r["curve"]]
+                        for r in agent["per_seed"]
+                    ],
+                    float,
+                )
+                with warnings.catch_warnings():  # a point where no seed's episode ended
+                    warnings.simplefilter("ignore", RuntimeWarning)
+                    low, high = np.nanmin(per, axis=0), np.nanmax(per, axis=0)
+                ax.fill_between(x, low, high, color=line.get_color(), alpha=0.2)
     for ax, label in zip(axes, ("success rate", "episode return"), strict=True):
         ax.set_xlabel("primitive environment steps")
         ax.set_ylabel(f"{label} (training episodes)")
         ax.grid(alpha=0.3)
         ax.legend()
+    over = f"mean of {seeds} PPO seeds (band: their range)" if seeds > 1 else "one PPO seed"
+    vic = ", a VIC skillset" if "vic" in summary["agents"] else ""
     fig.suptitle(
         f"{summary['task']}: hierarchical agent over skillset update {summary['update']}"
-        f" vs untrained skillset vs flat PPO"
+        f" vs untrained skillset{vic} vs flat PPO; {over}"
     )
     fig.savefig(path, dpi=100)
     return path
