@@ -29,7 +29,7 @@ def test_rewrite_replaces_only_the_block() -> None:
 
 
 def test_every_block_renders_its_part() -> None:
-    assert set(tables.BLOCKS) == {
+    assert set(tables.BLOCKS) >= {
         f"{kind}:{b}"
         for kind in ("table1", "table1-only", "improvement")
         for b in ("quick", "converged")

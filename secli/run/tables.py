@@ -20,7 +20,7 @@ from collections import defaultdict
 from collections.abc import Iterable
 from pathlib import Path
 
-from secli.run import stats
+from secli.run import downstream_tables, stats
 from secli.run.budgets import BUDGETS, METHODS
 from secli.run.paper import DOMAINS, OURS, PAPER
 from secli.run.records import EQ7, Record, read
@@ -206,6 +206,7 @@ BLOCKS = {
     **{
         f"improvement:{b}": (lambda b=b: render_improvement(shipped(b), b)) for b in SHIPPED_BUDGETS
     },
+    **downstream_tables.BLOCKS,
 }
 """The blocks docs may embed, per shipped budget B (`quick`: Table 1 at 5000 updates / equal
 wall clock on QR; `converged`): `table1:B` (the table, the probability of improvement, the
