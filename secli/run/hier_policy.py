@@ -275,7 +275,7 @@ def _plot(summary: dict[str, Any], path: Path) -> Path:
     vic = ", a VIC skillset" if "vic" in summary["agents"] else ""
     fig.suptitle(
         f"{summary['task']}: hierarchical agent over skillset update {summary['update']}"
-        f" vs untrained skillset{vic} vs flat PPO; {over}"
+        f" vs untrained skillset{vic} vs flat PPO\n{over}"
     )
     fig.savefig(path, dpi=100)
     return path
