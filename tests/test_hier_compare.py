@@ -97,6 +97,9 @@ def test_read_names_a_bad_line(tmp_path: Path) -> None:
         rr.read(path)
     path.write_text(json.dumps(_reach_line()) + '\n{"cut')  # a crash mid-write: skipped
     assert len(rr.read(path)) == 1
+    path.write_text('{"cut\n' + json.dumps(_reach_line()) + "\n")  # not the last line: named
+    with pytest.raises(Exception, match=r"r.jsonl:1: not JSON"):
+        rr.read(path)
 
 
 def test_the_shipped_records_are_valid() -> None:
