@@ -488,6 +488,7 @@ def hier_policy(
         list[int] | None,
         typer.Option(
             min=0,
+            metavar="SEED",
             help=r"PPO seed of the agents; repeat it (--seed 0 --seed 1 --seed 2) to train each"
             r" agent once per seed and report the mean \[default: 0].",
             show_default=False,
@@ -507,6 +508,7 @@ def hier_policy(
     record: Annotated[
         Path | None,
         typer.Option(
+            metavar="FILE",
             help="Also append the result as one JSON line to this records file"
             " (secli.run.result_records; checked before anything runs).",
             show_default=False,
@@ -522,8 +524,7 @@ def hier_policy(
     curves; means over the seeds and per seed), curves.png and the agents'
     parameters (orbax) into the output folder.
 
-    Example: secli hier-policy checkpoints/four_rooms_nav_quick/seed-0 --task visit_offsets
-    --vic checkpoints/vic_four_rooms_nav_quick/seed-0 --seed 0 --seed 1 --seed 2
+    Example: secli hier-policy checkpoints/four_rooms_nav_quick/seed-0 --seed 0 --seed 1 --seed 2
     """
     from secli.run import result_records
     from secli.run.hier_policy import hier_policy_run
@@ -954,6 +955,7 @@ def reach(
     record: Annotated[
         Path | None,
         typer.Option(
+            metavar="FILE",
             help="Also append the result as one JSON line to this records file"
             " (secli.run.result_records; checked before anything runs).",
             show_default=False,

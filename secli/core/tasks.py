@@ -24,8 +24,9 @@ task, `Task.skills_per_episode`):
   (independent) per episode, to be visited in that order; at each skill end, reward 1 if the
   agent's offset is within 0.5 of the current goal, which then advances to the next; success
   once g3 is reached.  The agent observes the current goal and how many are done.  8 skills per
-  episode: one skill moves at most n·step_size = 5 units per axis, two in-room offsets can be
-  10 apart, so a leg takes one or two skills (three to six for the three), plus two to spare.
+  episode: one skill moves at most n·step_size = 5 units per axis, g1 is one skill from the start
+  offset (0, 0), two in-room offsets can be 10 apart per axis, so a later leg takes one or two
+  skills (three to five for the three), plus three to spare.
 - four_rooms_pnp:place_object_sparse -- place_object with reward 1 on success and 0 elsewhere;
   4 skills per episode, as the dense task's shipped pipelines.
 

@@ -84,14 +84,22 @@ def render_reach_commands(records: list[ResultRecord] | None = None) -> str:
 
 def render_downstream(records: list[ResultRecord] | None = None) -> str:
     """One table per task: rows per agent, in `AGENT_LABELS` order."""
+    records = read(RECORDS) if records is None else records
+    known_mi = {(r.run_dir, r.update): r.mi_nats for r in records if r.mi_nats is not None}
     parts = []
     for r in _of("hier_policy", records):
         res = r.result
         seeds = ", ".join(map(str, res["seeds"]))
+        vic = ""
+        if res.get("vic_run_dir"):
+            mi = known_mi.get((res["vic_run_dir"], res["vic_update"]))
+            vic = f", VIC skillset update {res['vic_update']}" + (
+                f" (Ĩ {mi:.2f} nats)" if mi is not None else ""
+            )
         parts.append(
             f"**`{res['task']}`** — {res['primitive_steps']:,} primitive steps per agent and seed,"
             f" {res['skills_per_episode']} skills of n = {res['skill_steps']} steps per episode;"
-            f" skillset update {r.update} ({r.method}, Ĩ {_mi(r)} nats); PPO seeds {seeds}:"
+            f" skillset update {r.update} ({r.method}, Ĩ {_mi(r)} nats){vic}; PPO seeds {seeds}:"
         )
         parts.append("")
         parts.append("| agent | success rate (mean) | per seed | mean return |")

@@ -117,16 +117,12 @@ def hier_policy_run(
         flat = name == "flat"
         agent_settings = settings._replace(rollout_len=settings.rollout_len * (n if flat else 1))
         runs, params_of = [], {}
+        train = _trainer(
+            env, agent_settings, iterations, hp.eval_episodes, skills * (n if flat else 1)
+        )
         for s in seeds:
             start = time.perf_counter()
-            params, curve, final = _train_agent(
-                env,
-                agent_settings,
-                jax.random.PRNGKey(s + 1000 * AGENTS.index(name)),
-                iterations,
-                hp.eval_episodes,
-                skills * (n if flat else 1),
-            )
+            params, curve, final = train(jax.random.PRNGKey(s + 1000 * AGENTS.index(name)))
             params_of[f"seed-{s}"] = params
             runs.append(
                 {"seed": s, **final, "train_s": time.perf_counter() - start, "curve": curve}
@@ -208,24 +204,29 @@ def _skill_env(sk: Skillset, task: Any, skills_per_episode: int) -> DecisionEnv:
     )
 
 
-def _train_agent(env, settings, key, iterations, episodes, max_steps):
-    """(params, curve [per iteration {return, success}], final {return, success})."""
+def _trainer(env, settings, iterations, episodes, max_steps):
+    """`train(key) -> (params, curve [per iteration {return, success}], final {return,
+    success})`, compiled once for all the seeds of one agent."""
     ppo = PPO(env, settings)
-    k_init, k_train, k_eval = jax.random.split(key, 3)
 
     @jax.jit
-    def train(k_init, k_train):
+    def run(key):
+        k_init, k_train, k_eval = jax.random.split(key, 3)
         state, metrics = jax.lax.scan(
             ppo.iteration, ppo.init(k_init), jax.random.split(k_train, iterations)
         )
         return state.params, metrics, ppo.evaluate(state.params, k_eval, episodes, max_steps)
 
-    params, metrics, final = train(k_init, k_train)
-    curve = [
-        {"return": _number(r), "success": _number(s)}
-        for r, s in zip(np.asarray(metrics["return"]), np.asarray(metrics["success"]), strict=True)
-    ]
-    return params, curve, {k: float(v) for k, v in final.items() if k != "ended"}
+    def train(key):
+        params, metrics, final = run(key)
+        returns, successes = np.asarray(metrics["return"]), np.asarray(metrics["success"])
+        curve = [
+            {"return": _number(r), "success": _number(s)}
+            for r, s in zip(returns, successes, strict=True)
+        ]
+        return params, curve, {k: float(v) for k, v in final.items() if k != "ended"}
+
+    return train
 
 
 def _number(x: Any) -> float | None:
