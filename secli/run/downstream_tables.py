@@ -44,8 +44,10 @@ def _rate(result: dict, key: str, stderr: str) -> str:
     return f"{result[key]:.3f} ± {result[stderr]:.3f}"
 
 
-def _mi(r: ResultRecord) -> str:
-    return "–" if r.mi_nats is None else f"{r.mi_nats:.2f}"
+def _mi(r: ResultRecord, known: dict | None = None) -> str:
+    """Ĩ of the record's checkpoint: its own, else one another record of it has (`known`)."""
+    mi = r.mi_nats if r.mi_nats is not None else (known or {}).get((r.run_dir, r.update))
+    return "–" if mi is None else f"{mi:.2f}"
 
 
 def render_reach(records: list[ResultRecord] | None = None) -> str:
@@ -83,11 +85,15 @@ def render_reach_commands(records: list[ResultRecord] | None = None) -> str:
 
 
 def render_downstream(records: list[ResultRecord] | None = None) -> str:
-    """One table per task: rows per agent, in `AGENT_LABELS` order."""
+    """One table per record (by task, then primitive steps): rows per agent, in
+    `AGENT_LABELS` order."""
     records = read(RECORDS) if records is None else records
     known_mi = {(r.run_dir, r.update): r.mi_nats for r in records if r.mi_nats is not None}
     parts = []
-    for r in _of("hier_policy", records):
+    hier = sorted(
+        _of("hier_policy", records), key=lambda r: (r.result["task"], r.result["primitive_steps"])
+    )
+    for r in hier:
         res = r.result
         seeds = ", ".join(map(str, res["seeds"]))
         vic = ""
@@ -99,7 +105,8 @@ def render_downstream(records: list[ResultRecord] | None = None) -> str:
         parts.append(
             f"**`{res['task']}`** — {res['primitive_steps']:,} primitive steps per agent and seed,"
             f" {res['skills_per_episode']} skills of n = {res['skill_steps']} steps per episode;"
-            f" skillset update {r.update} ({r.method}, Ĩ {_mi(r)} nats){vic}; PPO seeds {seeds}:"
+            f" skillset update {r.update} ({r.method}, Ĩ {_mi(r, known_mi)} nats){vic};"
+            f" PPO seeds {seeds}:"
         )
         parts.append("")
         parts.append("| agent | success rate (mean) | per seed | mean return |")
