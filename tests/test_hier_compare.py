@@ -160,3 +160,22 @@ def test_hier_policy_compares_four_agents_over_seeds(runner, run_dir: Path, tmp_
     [line] = rr.read(record)
     assert line.kind == "hier_policy" and line.result["agents"]["vic"]["per_seed"][1]["seed"] == 1
     assert "--seed 0 --seed 1 --vic" in line.command and "mean of seeds 0, 1" in result.stdout
+
+
+def test_the_tables_render_the_records() -> None:
+    from secli.run import downstream_tables as dt
+
+    hier = _hier_line()
+    hier["result"].update(skill_steps=5, vic_run_dir="v", vic_update=7)
+    hier["result"]["agents"]["flat"]["per_seed"][0]["success"] = 0.25
+    vic_reach = _reach_line() | {"run_dir": "v", "update": 7, "mi_nats": 6.5}
+    vic_reach["result"].update(default="training")
+    records = [rr.from_dict(hier), rr.from_dict(vic_reach)]
+    text = dt.render_downstream(records)
+    assert "VIC skillset update 7 (Ĩ 6.50 nats)" in text and "Ĩ – nats" in text
+    rows = [line for line in text.splitlines() if line.startswith("| hier") or "flat" in line]
+    assert rows[0].startswith("| hierarchical, trained skillset | 0.500 | 0.500 |")
+    assert rows[-1].startswith("| flat PPO (primitive actions) | 0.500 | 0.250 |")
+    [row] = [line for line in dt.render_reach(records).splitlines() if "| vic |" in line]
+    assert row.startswith("| four_rooms_nav | vic | 7 | 6.50 | – | – | 0.000 | 0.900 |")
+    assert "1.000 (training)" in row

@@ -41,7 +41,8 @@ def _of(kind: str, records: list[ResultRecord] | None) -> list[ResultRecord]:
 def _rate(result: dict, key: str, stderr: str) -> str:
     if result.get(key) is None:
         return "–"
-    return f"{result[key]:.3f} ± {result[stderr]:.3f}"
+    spread = "" if result.get(stderr) is None else f" ± {result[stderr]:.3f}"
+    return f"{result[key]:.3f}{spread}"
 
 
 def _mi(r: ResultRecord, known: dict | None = None) -> str:
