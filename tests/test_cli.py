@@ -181,8 +181,9 @@ def _options() -> dict[str, dict[str, tuple[bool, str]]]:
 
 def test_each_option_name_has_one_meaning() -> None:
     """A name is a flag on every command or on none, `--json` is the print-JSON flag, and every
-    file or folder a command writes is `--out` (the run directory of train and run aside, and
-    eval's extra samples file)."""
+    file or folder a command writes is `--out` (the run directory of train and run aside,
+    eval's extra samples file, and the records file hier-policy and reach append to); the one
+    other path option is the VIC run hier-policy reads."""
     options = _options()
     mixed = {opt: cmds for opt, cmds in options.items() if len({f for f, _ in cmds.values()}) > 1}
     assert not mixed, mixed
@@ -190,7 +191,8 @@ def test_each_option_name_has_one_meaning() -> None:
     assert all(flag for flag, _ in options["--json"].values())
     assert {"visualize", "hier-policy", "report", "bench"} <= set(options["--out"])
     paths = {opt for opt, cmds in options.items() if any("Path" in k for _, k in cmds.values())}
-    assert paths == {"--out", "--run-dir", "--export-samples"}, paths
+    assert paths == {"--out", "--run-dir", "--export-samples", "--record", "--vic"}, paths
+    assert set(options["--record"]) == {"hier-policy", "reach"}
     seeded = {"train", "run", "validate", "eval", "visualize", "hier-policy"}
     assert seeded <= set(options["--seed"])
 
