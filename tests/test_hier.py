@@ -29,7 +29,8 @@ def test_task_names_resolve() -> None:
     assert resolve_task("four_rooms_nav", "auto") is TASKS["four_rooms_nav:reach_offset"]
     assert resolve_task("four_rooms_nav", "four_rooms_nav:reach_offset") is not None
     assert resolve_task("four_rooms_nav", "qr_nav:reach_cell") is None
-    assert resolve_task("qr_pnp", "auto") is None
+    assert resolve_task("qr_pnp", "auto") is TASKS["qr_pnp:place_object_cell"]
+    assert resolve_task("ant", "auto") is None
     assert tasks_of("mountain_car") == ["reach_flag"]
 
 

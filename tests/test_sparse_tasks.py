@@ -13,9 +13,11 @@ from secli.core.hier import flat_agent_env, skill_agent_env
 from secli.core.tasks import TASKS, VISITS
 from secli.envs import make
 from secli.envs.four_rooms import FourRoomsNavState, FourRoomsPnPState
+from secli.envs.qr import QRPnPState
 
 VISIT = TASKS["four_rooms_nav:visit_offsets"]
 PLACE = TASKS["four_rooms_pnp:place_object_sparse"]
+CELL = TASKS["qr_pnp:place_object_cell"]
 G1, G2, G3 = (2.0, 1.0), (-2.0, 3.0), (1.0, -1.0)
 
 
@@ -70,6 +72,23 @@ def test_place_object_sparse_rewards_the_object_only_at_the_goal() -> None:
     assert outcome([3.0, -2.0], [0.0, 0.0]) == (0.0, False)  # the agent there is not enough
     assert outcome([0.0, 0.0], [3.0, -1.4]) == (0.0, False)  # sparse: no credit for near
     assert PLACE.step_reward(jnp.ones(4), FourRoomsPnPState(centre, goal, goal), goal, p)[0] == 0
+
+
+def test_place_object_cell_rewards_the_object_on_the_goal_cell_only() -> None:
+    p = make("qr_pnp").default_params
+    goal = jnp.array([2.0, 9.0])
+
+    def outcome(agent, obj):
+        state = QRPnPState(jnp.array(agent, jnp.int32), jnp.array(obj, jnp.int32))
+        reward, success, _ = CELL.skill_end_reward(state, goal, p)
+        return float(reward), bool(success)
+
+    assert outcome([5, 5], [2, 9]) == (1.0, True)
+    assert outcome([2, 9], [5, 7]) == (0.0, False)  # the agent on the cell is not enough
+    assert outcome([5, 5], [2, 8]) == (0.0, False)  # sparse: one cell off gives nothing
+    cells = jax.vmap(CELL.sample_goal, (0, None))(jax.random.split(jax.random.PRNGKey(0), 2000), p)
+    assert float(cells.min()) == 0.0 and float(cells.max()) == p.size - 2  # the whole grid
+    assert CELL.skills_per_episode == 4
 
 
 # The hierarchical agent with a skill that walks (clipped to ±1 per step) to the in-room offset

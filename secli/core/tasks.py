@@ -29,6 +29,10 @@ task, `Task.skills_per_episode`):
   skills (three to five for the three), plus three to spare.
 - four_rooms_pnp:place_object_sparse -- place_object with reward 1 on success and 0 elsewhere;
   4 skills per episode, as the dense task's shipped pipelines.
+- qr_pnp:place_object_cell -- a goal cell (top-left of the 2x2 object) uniform over the grid;
+  at each skill end, reward 1 if the object is on it (success), else 0.  4 skills per episode:
+  the object starts up to 7 cells (per axis) from a goal and moves at most one cell per step,
+  so it takes one or two skills of n = 5, plus two to spare.
 
 The four-rooms and qr_nav tasks draw the goals of their domain's goal space (`Env.goal_space`,
 which `secli reach` uses) and succeed on its test; tests/test_reach.py checks that they agree.
@@ -189,6 +193,17 @@ _TASKS = (
         _cell_goal,
         _no_step_reward,
         lambda s, g, p: _distance_reward(s.agent.astype(jnp.float32), g, 0.0),
+    ),
+    Task(
+        "qr_pnp",
+        "place_object_cell",
+        2,
+        2,
+        _scaled(lambda p: p.size / 2),
+        _cell_goal,
+        _no_step_reward,
+        lambda s, g, p: _sparse_reward(s.obj.astype(jnp.float32), g, 0.0),
+        skills_per_episode=4,
     ),
     Task(
         "mountain_car",
