@@ -108,7 +108,10 @@ class HierPolicyConfig:
     )
     iterations: int = param(80, "PPO iterations (one rollout and update each) per agent.", ge=1)
     skills_per_episode: int = param(
-        4, "Episode length in skills (the flat agent gets as many times n primitive steps).", ge=1
+        4,
+        "Episode length in skills (the flat agent gets as many times n primitive steps), for"
+        " tasks that do not fix their own (the sparse tasks do; secli.core.tasks).",
+        ge=1,
     )
     num_envs: int = param(64, "Parallel episodes PPO collects from.", ge=1)
     rollout_skills: int = param(
