@@ -273,10 +273,10 @@ def _plot(summary: dict[str, Any], path: Path) -> Path:
         ax.grid(alpha=0.3)
         ax.legend()
     over = f"mean of {seeds} PPO seeds (band: their range)" if seeds > 1 else "one PPO seed"
-    vic = ", a VIC skillset" if "vic" in summary["agents"] else ""
+    vic = ", VIC" if "vic" in summary["agents"] else ""
     fig.suptitle(
-        f"{summary['task']}: hierarchical agent over skillset update {summary['update']}"
-        f" vs untrained skillset{vic} vs flat PPO\n{over}"
+        f"{summary['task']}: hierarchical agents (skillset update {summary['update']},"
+        f" update 0{vic}) vs flat PPO\n{over}"
     )
     fig.savefig(path, dpi=100)
     return path
