@@ -18,7 +18,7 @@ import re
 import sys
 from pathlib import Path
 
-from secli.run import curve_tables, stats
+from secli.run import curve_tables, downstream_tables, stats
 from secli.run.budgets import BUDGETS
 from secli.run.cells import (
     COLLAPSED,
@@ -150,6 +150,7 @@ BLOCKS = {
         f"improvement:{b}": (lambda b=b: render_improvement(shipped(b), b)) for b in SHIPPED_BUDGETS
     },
     **curve_tables.BLOCKS,
+    **downstream_tables.BLOCKS,
 }
 """The blocks docs may embed, per shipped budget B (`quick`: Table 1 at 5000 updates / equal
 wall clock on QR; `converged`): `table1:B` (the table, the probability of improvement, the
