@@ -28,8 +28,7 @@ pytestmark = pytest.mark.slow  # each case compiles a full update (about 30 s he
 KEY = jax.random.PRNGKey(1)  # the key of the first update
 # The π actor's and φ actor's rates; the linear critic copies this update's targets.
 ONE_UPDATE = [
-    "method.critic=linear",
-    "method.critic_rate=1",
+    "method.critic={form: linear, rate: 1}",
     "method.actor_lr=1e-3",
     "method.phi_actor_lr=2e-3",
     "method.actor_lr_decay=0",
@@ -132,9 +131,7 @@ _CASES = {
     # MLP critics fitted to convergence in one update: their chord is the targets' half-difference.
     "rendered-mlp": [
         *RENDERED,
-        "method.critic=mlp",
-        "method.critic_steps=300",
-        "method.critic_lr=0.03",
+        "method.critic={form: mlp, steps: 300, lr: 0.03}",
     ],
 }
 
