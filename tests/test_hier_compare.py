@@ -14,7 +14,7 @@ from secli.run import result_records as rr
 from secli.run.records import PROVENANCE_KEYS
 
 ROOT = Path(__file__).parents[1]
-SHIPPED = ROOT / "benchmarks" / "results" / "records" / "downstream.jsonl"
+SHIPPED = ROOT / "benchmarks" / "results" / "records" / "results" / "downstream.jsonl"
 VIC_PIPELINE = ROOT / "pipelines" / "vic_four_rooms_nav_quick.yaml"
 
 

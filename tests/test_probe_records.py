@@ -29,10 +29,11 @@ def test_committed_probe_records_validate() -> None:
 
 
 def test_every_records_file_has_a_schema_test() -> None:
-    """records/*.jsonl are `Record`s, bench/ `BenchRecord`s, probes/ `ProbeRecord`s: nothing
-    else, so no committed file escapes validation."""
+    """records/*.jsonl are `Record`s, bench/ `BenchRecord`s, probes/ `ProbeRecord`s, results/
+    `ResultRecord`s (tests/test_hier_compare.py): nothing else, so no committed file escapes
+    validation."""
     where = {p.relative_to(RECORDS).parent.as_posix() for p in RECORDS.rglob("*.jsonl")}
-    assert where == {".", "bench", "probes"}
+    assert where == {".", "bench", "probes", "results"}
     assert not [p for p in RECORDS.rglob("*") if p.is_file() and p.suffix != ".jsonl"]
 
 

@@ -1,6 +1,6 @@
 """Docs tables of the downstream and zero-shot reaching results, rendered from result records.
 
-The records are `benchmarks/results/records/downstream.jsonl` (`secli.run.result_records`).
+The records are `benchmarks/results/records/results/downstream.jsonl` (`secli.run.result_records`).
 Blocks (`secli.run.tables` embeds them between `<!-- secli:table NAME -->` markers):
 
     reach           per scored skillset: Ĩ, then the success rate within the goal's tolerance
@@ -18,7 +18,7 @@ from pathlib import Path
 from secli.run.result_records import ResultRecord, read
 
 ROOT = Path(__file__).parents[2]
-RECORDS = ROOT / "benchmarks" / "results" / "records" / "downstream.jsonl"
+RECORDS = ROOT / "benchmarks" / "results" / "records" / "results" / "downstream.jsonl"
 AGENT_LABELS = {
     "trained": "hierarchical, trained skillset",
     "untrained": "hierarchical, untrained skillset (update 0)",

@@ -3,9 +3,9 @@
 A `ResultRecord` keeps one `secli hier-policy` comparison (kind `hier_policy`: the task, the
 agents' final success rates and returns per PPO seed) or one `secli reach` result (kind `reach`:
 its `--json` object), with the run it scored, the command that produced it and where it ran.
-`secli hier-policy --record FILE` and `secli reach --record FILE` append them; the shipped ones
-are `benchmarks/results/records/downstream.jsonl`, which docs/downstream.md and docs/reach.md
-render (`secli.run.downstream_tables`).  Nothing here imports JAX.
+`secli hier-policy --record FILE` and `secli reach --record FILE` append them; the shipped
+ones are `benchmarks/results/records/results/downstream.jsonl`, which docs/downstream.md and
+docs/reach.md render (`secli.run.downstream_tables`).  Nothing here imports JAX.
 """
 
 from __future__ import annotations
