@@ -31,7 +31,8 @@ PROCESS_TALK: dict[str, re.Pattern[str]] = {
     ),
     "a target met or missed": re.compile(
         r"\b(?:meets?|met|miss(?:es|ed)?|misses)\b[^.|\n]{0,40}\btargets?\b"
-        r"|\btargets?\b[^.|\n]{0,20}\b(?:met|missed)\b",
+        r"|\btargets?\b[^.|\n]{0,20}\b(?:met|missed)\b"
+        r"|\b(?:against|reach(?:es|ed)?)\s+the\s+targets\b",
         re.I,
     ),
     "a target figure": re.compile(
