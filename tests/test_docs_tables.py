@@ -246,3 +246,24 @@ def test_pipelines_rows_are_the_shipped_runs() -> None:
     assert "| `a_quick.yaml` | 100 | 4.00, 4.00 (seeds 0, 1) | not recorded |" in text
     assert "| `four_rooms_nav.yaml` | 2 | -0.50✗ (seeds 0) | 2.0 |" in text
     assert "vic_a" not in text
+
+
+def test_runs_rows_one_per_run_latest_checkpoint_methods_in_order() -> None:
+    def run(method: str, updates: int, mi: float, **change) -> Record:
+        fields = dict(budget="drift_arena", domain="drift_arena", run_dir=method)
+        return _record(**{**fields, "method": method, "updates": updates, "mi_nats": mi, **change})
+
+    records = [
+        run("vic", 100, 9.0),
+        run("vic", 40000, 6.50, mi_stderr=0.04, train_wall_s=180.4),
+        run("skillset_empowerment", 3000, 6.24, mi_stderr=0.01, train_wall_s=138.4),
+        run("skillset_empowerment", 3000, -0.36, seed=1, run_dir="s1"),
+    ]
+    text = curve_tables.render_runs(records, "src.jsonl")
+    rows = [line for line in text.splitlines() if line.startswith("| drift_arena |")]
+    assert rows == [
+        "| drift_arena | Skillset Empowerment | 0 | 3000 | 138 | 6.24 ± 0.01 |",
+        "| drift_arena | Skillset Empowerment | 1 | 3000 | – | -0.36✗ |",
+        "| drift_arena | VIC | 0 | 40000 | 180 | 6.50 ± 0.04 |",
+    ]
+    assert "`src.jsonl`" in text and "Machine: m1" in text

@@ -8,6 +8,8 @@
 - `render_budgets`: Skillset Empowerment at the Table 1 budget beside the shipped CPU pipelines.
 - `render_pipelines`: each Skillset Empowerment pipeline as shipped, per seed.
 - `render_update_cost`: `BenchRecord`s, the time and FLOPs of one update per policy size.
+- `render_runs`: one row per run of a comparison on one environment (docs/compare-methods.md):
+  its method, seed, updates, training seconds and held-out Ĩ.
 
 Each shows every seed's value, marks a collapsed run (`cells.COLLAPSED`) and leaves it out of
 an estimate.  `BLOCKS` names them for `tables.rewrite`.
@@ -273,6 +275,27 @@ def render_update_cost(rows: list[BenchRecord], source: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def render_runs(records: list[Record], source: str) -> str:
+    """Markdown: the latest checkpoint of each run of `records`, one row each, methods in the
+    paper's order, then seeds."""
+    runs = [r for rs in group(records).values() for r in rs]
+    lines = [
+        "Held-out Ĩ(Z; S_n) in nats, mean ± stderr over the evaluation's repeats"
+        f" ({COLLAPSED}: collapsed). Records: `{source}`. Machine: {machines(runs)}.",
+        "",
+        "| environment | method | seed | updates | training (s) | held-out Ĩ |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for r in runs:
+        wall = "–" if r.train_wall_s is None else f"{r.train_wall_s:.0f}"
+        stderr = "" if r.mi_stderr is None else f" ± {r.mi_stderr:.2f}"
+        lines.append(
+            f"| {r.domain} | {NAMES.get(r.method, r.method)} | {r.seed} | {r.updates} | {wall}"
+            f" | {value(r)}{stderr} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def _read(name: str) -> list[Record]:
     return read(RECORDS / f"{name}.jsonl")
 
@@ -290,6 +313,8 @@ BLOCKS: dict[str, Callable[[], str]] = {
         f"versus:{m}": (lambda m=m: render_versus({b: _read(b) for b in ("quick", "converged")}, m))
         for m in ("vic", "gcrl", "rig", EQ7)
     },
+    "runs:drift_arena": lambda: render_runs(_read("drift_arena"), f"{SHOWN}/drift_arena.jsonl"),
 }
 """The blocks docs may embed besides Table 1's: `curves`, `equal-compute`, `budgets`,
-`pipelines`, `update-cost`, and `versus:M` for M in vic, gcrl, rig and the eq. 7 ablation."""
+`pipelines`, `update-cost`, `versus:M` for M in vic, gcrl, rig and the eq. 7 ablation, and
+`runs:drift_arena` (the methods compared on examples/drift_arena.yaml)."""
