@@ -52,8 +52,8 @@ def _mi(r: ResultRecord, known: dict | None = None) -> str:
 
 
 def render_reach(records: list[ResultRecord] | None = None) -> str:
-    """The reach table: one row per record, in file order."""
-    rows = _of("reach", records)
+    """The reach table: one row per record, by domain, method and update."""
+    rows = sorted(_of("reach", records), key=lambda r: (r.domain, r.method, r.update, r.run_dir))
     head = ["domain", "method", "update", "Ĩ (nats)", *(c[0] for c in CHOOSERS), "mean distance"]
     lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
     for r in rows:
