@@ -115,6 +115,15 @@ ResumeOpt = Annotated[
         " and method; train, eval, visualize, hier_policy and stages may change).",
     ),
 ]
+RecordOpt = Annotated[
+    Path | None,
+    typer.Option(
+        metavar="FILE",
+        help="Also append the result as one JSON line to this records file"
+        " (secli.run.result_records; checked before anything runs).",
+        show_default=False,
+    ),
+]
 ForceOpt = Annotated[
     bool,
     typer.Option(
@@ -505,15 +514,7 @@ def hier_policy(
         Path | None,
         typer.Option(help=r"Output folder \[default: RUN_DIR/hier/<task>/].", show_default=False),
     ] = None,
-    record: Annotated[
-        Path | None,
-        typer.Option(
-            metavar="FILE",
-            help="Also append the result as one JSON line to this records file"
-            " (secli.run.result_records; checked before anything runs).",
-            show_default=False,
-        ),
-    ] = None,
+    record: RecordOpt = None,
 ) -> None:
     """Train a hierarchical agent whose actions are the run's skills (appendix E).
 
@@ -952,15 +953,7 @@ def reach(
     json_output: Annotated[
         bool, typer.Option("--json", help="Print one JSON object instead of the summary.")
     ] = False,
-    record: Annotated[
-        Path | None,
-        typer.Option(
-            metavar="FILE",
-            help="Also append the result as one JSON line to this records file"
-            " (secli.run.result_records; checked before anything runs).",
-            show_default=False,
-        ),
-    ] = None,
+    record: RecordOpt = None,
 ) -> None:
     """Zero-shot goal reaching: goals mapped to skills, executed once each.
 

@@ -17,7 +17,7 @@ from secli.core.evaluate import (
     held_out_mi,
     posterior_image,
 )
-from secli.core.layered import layered_features
+from secli.core.layered import LayeredCandidates
 from secli.core.nets import (
     image_stats,
     keypoint_spec,
@@ -108,8 +108,8 @@ def _noise(algo: SkillsetEmpowerment):
 @pytest.mark.parametrize("env_id", ["qr_nav", "qr_pnp"])
 @pytest.mark.slow
 def test_layered_candidates_equal_rendered_candidates(smoke_pipeline, env_id: str) -> None:
-    """`layered_features`' contract: every candidate's posterior features, convolution weights
-    included, from the painted layers equal those of its rendered rollouts."""
+    """`LayeredCandidates.features`' contract: every candidate's posterior features,
+    convolution weights included, from the painted layers equal those of its rendered rollouts."""
     algo = _keypoint_algo(smoke_pipeline, env_id)
     assert algo.layered
     state = jax.jit(algo.init)(jax.random.PRNGKey(0))
@@ -120,22 +120,12 @@ def test_layered_candidates_equal_rendered_candidates(smoke_pipeline, env_id: st
     index, delta = algo._candidates(coords)
     trunk, trunk_params, _ = post.split_head(algo.post_spec, state.psi)
     hp = algo.hp
+    candidates = LayeredCandidates(
+        algo.env, algo.env_params, algo.policy_spec, hp.sigma0, hp.perturb_std
+    )
 
     def from_layers(pi, index, delta, z, noise, trunk_params):
-        return layered_features(
-            algo.env,
-            algo.env_params,
-            algo.policy_spec,
-            pi,
-            index,
-            delta,
-            hp.perturb_std,
-            z,
-            noise,
-            hp.sigma0,
-            trunk,
-            trunk_params,
-        )
+        return candidates.features(pi, index, delta, z, noise, trunk, trunk_params)
 
     layered = jax.jit(from_layers)(pi, index, delta, z, noise, trunk_params)
     obs = jax.jit(algo._candidate_rollouts)(pi, state.norm, coords, z, noise)

@@ -52,7 +52,7 @@ import optax
 from jax.sharding import Mesh
 
 from secli.core import posterior as post
-from secli.core.layered import layered_features
+from secli.core.layered import LayeredCandidates
 from secli.core.nets import MLPSpec, apply_perturbed, init_mlp, init_policy, mlp_apply
 from secli.core.sharding import map_over_devices
 from secli.core.skillset import (
@@ -132,6 +132,10 @@ class SkillsetEmpowerment:
         self.num_params = self.policy_spec.num_params
         # Candidates' keypoints from the env's layers (no rendering): `secli.core.layered`.
         self.layered = hp.net == "keypoint" and env.sprite_shape is not None
+        if self.layered:
+            self.layered_candidates = LayeredCandidates(
+                env, env_params, self.policy_spec, hp.sigma0, hp.perturb_std
+            )
         self.mu_spec = MLPSpec((obs, *hp.actor_hidden, 1), "tanh")
         self.lam_spec = MLPSpec((obs + 1, *hp.actor_hidden, self.num_params), "tanh")
         # input: normalised s_n
@@ -473,21 +477,7 @@ class SkillsetEmpowerment:
         if self.layered and not self.refit_all:
             index, delta = self._candidates(coords)
             trunk, trunk_params, _ = post.split_head(self.post_spec, psi)
-            hp = self.hp
-            return layered_features(
-                self.env,
-                self.env_params,
-                self.policy_spec,
-                pi,
-                index,
-                delta,
-                hp.perturb_std,
-                z,
-                noise,
-                hp.sigma0,
-                trunk,
-                trunk_params,
-            )
+            return self.layered_candidates.features(pi, index, delta, z, noise, trunk, trunk_params)
         x = norm(self._candidate_rollouts(pi, norm, coords, z, noise))  # [2k, B, obs]
         return self._posterior_inputs(psi, x)
 

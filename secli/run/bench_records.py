@@ -8,11 +8,11 @@ FLOPs it does, and the dense-matmul rate measured in the same run.  Nothing here
 from __future__ import annotations
 
 import dataclasses
-import json
 from pathlib import Path
 from typing import Any
 
 from secli.errors import UserError
+from secli.run import records
 
 BENCH_SCHEMA_VERSION = 1
 
@@ -65,13 +65,7 @@ _OPTIONAL = {"migrated_from", "note"}
 
 def validate(data: Any) -> list[str]:
     """The problems of one decoded line (empty if it is a valid `BenchRecord`)."""
-    if not isinstance(data, dict):
-        return [f"not a JSON object: {type(data).__name__}"]
-    problems = [f"missing field {k!r}" for k in _TYPES if k not in data and k not in _OPTIONAL]
-    problems += [f"unknown field {k!r}" for k in data if k not in _TYPES]
-    for key, types in _TYPES.items():
-        if key in data and (not isinstance(data[key], types) or isinstance(data[key], bool)):
-            problems.append(f"{key}: {type(data[key]).__name__}")
+    problems = records.field_problems(data, _TYPES, _OPTIONAL)
     if problems:
         return problems
     if data["version"] != BENCH_SCHEMA_VERSION:
@@ -83,16 +77,14 @@ def validate(data: Any) -> list[str]:
     return problems
 
 
+def from_dict(data: Any, where: str = "record") -> BenchRecord:
+    """A `BenchRecord` from a decoded line; a `UserError` naming `where` and the problems."""
+    problems = validate(data)
+    if problems:
+        raise UserError(f"{where}: not a secli bench record: {'; '.join(problems[:3])}")
+    return BenchRecord(**data)
+
+
 def read(path: Path) -> list[BenchRecord]:
-    """Every record of the JSON-lines file `path`; a `UserError` naming the line of a bad one."""
-    out = []
-    for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
-        try:
-            data = json.loads(line)
-        except json.JSONDecodeError:
-            raise UserError(f"{path}:{i}: not JSON; delete or repair the line") from None
-        problems = validate(data)
-        if problems:
-            raise UserError(f"{path}:{i}: not a secli bench record: {'; '.join(problems[:3])}")
-        out.append(BenchRecord(**data))
-    return out
+    """Every record of the JSON-lines file `path` (`records.read_lines`)."""
+    return records.read_lines(path, from_dict)

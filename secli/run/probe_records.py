@@ -80,13 +80,7 @@ def _is_number(v: Any) -> bool:
 
 def validate(data: Any) -> list[str]:
     """The problems of one decoded line (empty if it is a valid `ProbeRecord`)."""
-    if not isinstance(data, dict):
-        return [f"not a JSON object: {type(data).__name__}"]
-    problems = [f"missing field {k!r}" for k in _TYPES if k not in data and k not in _OPTIONAL]
-    problems += [f"unknown field {k!r}" for k in data if k not in _TYPES]
-    for key, types in _TYPES.items():
-        if key in data and (not isinstance(data[key], types) or isinstance(data[key], bool)):
-            problems.append(f"{key}: {type(data[key]).__name__}")
+    problems = records.field_problems(data, _TYPES, _OPTIONAL)
     if problems:
         return problems
     if data["version"] != PROBE_SCHEMA_VERSION:
@@ -105,27 +99,22 @@ def validate(data: Any) -> list[str]:
     return problems
 
 
+def from_dict(data: Any, where: str = "record") -> ProbeRecord:
+    """A `ProbeRecord` from a decoded line; a `UserError` naming `where` and the problems."""
+    problems = validate(data)
+    if problems:
+        raise UserError(f"{where}: not a secli probe record: {'; '.join(problems[:3])}")
+    return ProbeRecord(**data)
+
+
 def read(path: Path) -> list[ProbeRecord]:
-    """Every record of the JSON-lines file `path`; a `UserError` naming the line of a bad one."""
-    out = []
-    for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
-        try:
-            data = json.loads(line)
-        except json.JSONDecodeError:
-            raise UserError(f"{path}:{i}: not JSON; delete or repair the line") from None
-        problems = validate(data)
-        if problems:
-            raise UserError(f"{path}:{i}: not a secli probe record: {'; '.join(problems[:3])}")
-        out.append(ProbeRecord(**data))
-    return out
+    """Every record of the JSON-lines file `path` (`records.read_lines`)."""
+    return records.read_lines(path, from_dict)
 
 
 def append(path: Path, record: ProbeRecord) -> None:
-    """Append `record` to `path` as one flushed line (`records.append_line`)."""
-    problems = validate(dataclasses.asdict(record))
-    if problems:
-        raise ValueError(f"invalid probe record: {'; '.join(problems)}")
-    records.append_line(path, record.to_json())
+    """Append `record` to `path` as one flushed line (`records.append_checked`)."""
+    records.append_checked(path, record, validate, "probe record")
 
 
 def probe_record(

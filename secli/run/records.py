@@ -15,8 +15,9 @@ import importlib.metadata
 import json
 import os
 import subprocess
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from secli.errors import UserError
 
@@ -25,6 +26,7 @@ EQ7 = "skillset_empowerment_eq7"
 """The method id of the eq. 7 ablation: Skillset Empowerment with `method.posterior=current`."""
 PROVENANCE_KEYS = ("secli_version", "git_commit", "jax", "jaxlib", "device", "machine")
 EVAL_KEYS = ("samples", "repeats", "seed", "checkpoint_update")
+T = TypeVar("T")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -91,14 +93,7 @@ _OPTIONAL = {"migrated_from", "note"}
 
 def validate(data: Any) -> list[str]:
     """The problems of one decoded record line (empty if it is a valid `Record`)."""
-    if not isinstance(data, dict):
-        return [f"not a JSON object: {type(data).__name__}"]
-    problems = [f"missing field {k!r}" for k in _TYPES if k not in data and k not in _OPTIONAL]
-    problems += [f"unknown field {k!r}" for k in data if k not in _TYPES]
-    for key, types in _TYPES.items():
-        value = data.get(key)
-        if key in data and (not isinstance(value, types) or isinstance(value, bool)):
-            problems.append(f"{key}: {type(value).__name__}, expected {_names(types)}")
+    problems = field_problems(data, _TYPES, _OPTIONAL)
     if problems:
         return problems
     if data["version"] != SCHEMA_VERSION:
@@ -119,6 +114,23 @@ def validate(data: Any) -> list[str]:
     return problems
 
 
+def field_problems(
+    data: Any, types: dict[str, tuple[type, ...]], optional: set[str] | frozenset[str] = frozenset()
+) -> list[str]:
+    """The shape problems of one decoded line against a field → accepted types table: not an
+    object, a missing field (unless `optional`), an unknown one, a value of another type (a
+    bool is no number).  Shared by every record schema."""
+    if not isinstance(data, dict):
+        return [f"not a JSON object: {type(data).__name__}"]
+    problems = [f"missing field {k!r}" for k in types if k not in data and k not in optional]
+    problems += [f"unknown field {k!r}" for k in data if k not in types]
+    for key, accepted in types.items():
+        value = data.get(key)
+        if key in data and (not isinstance(value, accepted) or isinstance(value, bool)):
+            problems.append(f"{key}: {type(value).__name__}, expected {_names(accepted)}")
+    return problems
+
+
 def _names(types: tuple[type, ...]) -> str:
     return " or ".join("null" if t is type(None) else t.__name__ for t in types)
 
@@ -132,15 +144,21 @@ def from_dict(data: dict[str, Any], where: str = "record") -> Record:
 
 
 def read(path: Path) -> list[Record]:
-    """Every record of the JSON-lines file `path` (none if it does not exist).
+    """Every record of the JSON-lines file `path` (`read_lines`)."""
+    return read_lines(path, from_dict)
 
-    A line cut short by a crash (the last one, not valid JSON) is skipped; any other bad line
-    is a `UserError` naming the file and line.
+
+def read_lines(path: Path, make: Callable[[Any, str], T]) -> list[T]:
+    """`make(data, "FILE:LINE")` of every line of the JSON-lines file `path` (none if it does
+    not exist); `make` raises a `UserError` naming that place for a line of the wrong shape.
+
+    A line cut short by a crash (the last one, not valid JSON) is skipped; any other line that
+    is not JSON is a `UserError` naming the file and line.  Every record schema reads this way.
     """
     if not path.is_file():
         return []
     lines = path.read_text(encoding="utf-8").splitlines()
-    records = []
+    out = []
     for i, line in enumerate(lines, 1):
         if not line.strip():
             continue
@@ -150,16 +168,22 @@ def read(path: Path) -> list[Record]:
             if i == len(lines):
                 continue  # a crash mid-write: the record is lost, the file is not
             raise UserError(f"{path}:{i}: not JSON; delete or repair the line") from None
-        records.append(from_dict(data, f"{path}:{i}"))
-    return records
+        out.append(make(data, f"{path}:{i}"))
+    return out
 
 
 def append(path: Path, record: Record) -> None:
-    """Append `record` as one line to `path` (created with its folder), flushed to disk; a last
-    line cut short by a crash is dropped first, so the file stays one record per line."""
-    problems = validate(dataclasses.asdict(record))
+    """Append `record` as one line to `path` (`append_checked`)."""
+    append_checked(path, record, validate, "record")
+
+
+def append_checked(path: Path, record: Any, check: Callable[[Any], list[str]], what: str) -> None:
+    """Append `record` (a record dataclass with `to_json`) as one line to `path`
+    (`append_line`) if `check` of its fields finds no problem; else a `ValueError` naming the
+    invalid `what`."""
+    problems = check(dataclasses.asdict(record))
     if problems:
-        raise ValueError(f"invalid record: {'; '.join(problems)}")
+        raise ValueError(f"invalid {what}: {'; '.join(problems)}")
     append_line(path, record.to_json())
 
 

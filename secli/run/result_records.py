@@ -12,13 +12,12 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 from pathlib import Path
 from typing import Any
 
 from secli.errors import UserError
 from secli.run.jsonl import read_records
-from secli.run.records import PROVENANCE_KEYS, provenance
+from secli.run.records import PROVENANCE_KEYS, append_checked, provenance, read_lines
 
 RESULT_SCHEMA_VERSION = 1
 KINDS = ("hier_policy", "reach")
@@ -97,41 +96,13 @@ def from_dict(data: Any, where: str = "record") -> ResultRecord:
 
 
 def read(path: Path) -> list[ResultRecord]:
-    """Every record of the JSON-lines file `path` (none if it does not exist); a last line cut
-    short by a crash is skipped, any other bad line is a `UserError` naming file and line."""
-    if not path.is_file():
-        return []
-    lines = path.read_text(encoding="utf-8").splitlines()
-    records = []
-    for i, line in enumerate(lines, 1):
-        if not line.strip():
-            continue
-        try:
-            data = json.loads(line)
-        except json.JSONDecodeError:
-            if i == len(lines):
-                continue
-            raise UserError(f"{path}:{i}: not JSON; delete or repair the line") from None
-        records.append(from_dict(data, f"{path}:{i}"))
-    return records
+    """Every record of the JSON-lines file `path` (`records.read_lines`)."""
+    return read_lines(path, from_dict)
 
 
 def append(path: Path, record: ResultRecord) -> None:
-    """Append `record` as one line to `path` (created with its folder), flushed to disk; a last
-    line cut short by a crash is dropped first, so the file stays one record per line."""
-    problems = validate(dataclasses.asdict(record))
-    if problems:
-        raise ValueError(f"invalid result record: {'; '.join(problems)}")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if path.is_file():
-        data = path.read_bytes()
-        if data and not data.endswith(b"\n"):
-            with path.open("r+b") as f:
-                f.truncate(data.rfind(b"\n") + 1)
-    with path.open("a", encoding="utf-8") as f:
-        f.write(record.to_json() + "\n")
-        f.flush()
-        os.fsync(f.fileno())
+    """Append `record` to `path` as one flushed line (`records.append_checked`)."""
+    append_checked(path, record, validate, "result record")
 
 
 def evaluated_mi(run_dir: str | Path, update: int) -> float | None:
