@@ -10,6 +10,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+import yaml
 
 from secli.cli import app
 from secli.core.hier import flat_agent_env, skill_agent_env, skill_from_action
@@ -297,11 +298,11 @@ def test_the_untrained_agent_gets_the_update_0_skillset(run_dir: Path, monkeypat
 
     seen, real = [], hier_policy._skill_env
 
-    def spy(sk, task, skills_per_episode):
+    def spy(sk, *args):
         seen.append(sk)
         if len(seen) == 2:
             raise KeyboardInterrupt  # both skill agents' environments are built: stop here
-        return real(sk, task, skills_per_episode)
+        return real(sk, *args)
 
     monkeypatch.setattr(hier_policy, "_skill_env", spy)
     with pytest.raises(KeyboardInterrupt):
@@ -309,3 +310,52 @@ def test_the_untrained_agent_gets_the_update_0_skillset(run_dir: Path, monkeypat
     trained, untrained = seen
     assert (trained.update, untrained.update) == (20, 0)
     assert float(jnp.abs(trained.pi - untrained.pi).max()) > 1e-4
+
+
+@pytest.mark.slow
+def test_hier_policy_reads_images_with_keypoint_networks(runner, tmp_path: Path, monkeypatch):
+    """On QR (an image domain) every agent's policy is a keypoint network over the raw image,
+    its head fed the goal and elapsed time; `hier_policy.net: mlp` keeps PPO's MLP.  Guards an
+    image agent that flattens pixels into an MLP, or one that reads normalised pixels."""
+    from secli.core.nets import KeypointSpec
+    from secli.run import hier_policy
+
+    run_dir = tmp_path / "qr"
+    sets = ["train.updates=1", "method.batch=4", "method.warm_start_samples=64"]
+    # An MLP skill policy: its normaliser is fitted, and the agents must not read through it.
+    sets += ["method.net=mlp", "method.policy_hidden=[2]", "method.posterior_hidden=[4]"]
+    sets += ["stages=[train]"]
+    sets += ["hier_policy.num_envs=4", "hier_policy.rollout_skills=2"]
+    sets += ["hier_policy.eval_episodes=4", "hier_policy.hidden=[8]"]
+    args = ["train", "pipelines/qr_nav_quick.yaml", "--run-dir", str(run_dir)]
+    result = runner.invoke(app, [*args, *[x for s in sets for x in ("--set", s)]])
+    assert result.exit_code == 0, result.output
+    seen, real = [], hier_policy._trainer
+
+    def spy(env, *args):
+        seen.append((env, args[-1]))
+        return real(env, *args)
+
+    monkeypatch.setattr(hier_policy, "_trainer", spy)
+    summary = hier_policy.hier_policy_run(run_dir, iterations=1, log=lambda line: None)
+    assert set(summary["agents"]) == {"trained", "untrained", "flat"}
+    image = 12 * 12 * 3
+    for env, actor in seen:
+        assert isinstance(actor, KeypointSpec) and actor.image_shape == (12, 12, 3)
+        assert actor.maps == 2 and actor.head.sizes == (
+            2 * 2 + env.obs_size - image,
+            8,
+            env.action_size,
+        )
+        obs, _ = env.reset(jax.random.PRNGKey(0))
+        assert set(np.unique(np.asarray(obs[:image])).tolist()) <= {0.0, 1.0}  # raw pixels
+    assert [env.action_size for env, _ in seen] == [4, 4, 2]  # skills of d = 4; 2-D actions
+
+    seen.clear()
+    monkeypatch.setattr(hier_policy, "_trainer", lambda env, *args: seen.append(args[-1]) or 1 / 0)
+    config = yaml.safe_load((run_dir / "config.yaml").read_text())
+    config["hier_policy"]["net"] = "mlp"
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(config))
+    with pytest.raises(ZeroDivisionError):
+        hier_policy.hier_policy_run(run_dir, iterations=1, log=lambda line: None)
+    assert seen == [None]

@@ -183,7 +183,8 @@ def test_qr_nav_smoke_training_raises_mi_with_keypoint_networks() -> None:
     state = jax.jit(algo.init)(jax.random.PRNGKey(0))
     before, _ = score(state)
     step = jax.jit(algo.update)
-    for i in range(150):  # measured: 1.05 nats untrained, 3.07 after 150 updates
+    # Measured: 1.05 nats untrained; 2.59 after 40 updates, 3.02 after 60, 3.07 after 150.
+    for i in range(60):
         state, _ = step(state, jax.random.PRNGKey(i))
     after, after_underlying = score(state)
     print(f"untrained {before:.2f} nats -> trained {after:.2f} (underlying {after_underlying:.2f})")

@@ -32,28 +32,27 @@ def _run_on_two_devices(code: str) -> str:
 
 _CASES = {
     "padding": """
-        cases = {  # |π| odd in each: one padded coordinate
-            mode: ("four_rooms_nav_smoke", ["method.policy_hidden=[7]", f"method.posterior={mode}"])
-            for mode in ("candidate", "current")
-        }
-        # 5 coordinates drawn per update: one padded on 2 devices.
-        cases["subset"] = ("four_rooms_nav_smoke", ["method.coordinates_per_update=5"])
+        # |π| = 51 odd: one padded coordinate.
+        cases = {"candidate": ("four_rooms_nav_smoke", ["method.policy_hidden=[7]"])}
+        # The eq. 7 scorer, and 5 coordinates drawn per update: one padded on 2 devices (one
+        # case, one compile: the two are independent of each other).
+        cases["current-subset"] = ("four_rooms_nav_smoke", [
+            "method.policy_hidden=[7]", "method.posterior=current",
+            "method.coordinates_per_update=5"])
         # Keypoint networks on qr_nav, the layered candidates: |π| = 6 + 35 = 41.
         cases["keypoint"] = ("qr_nav", ["method.policy_hidden=[3]", "method.posterior_hidden=[4]",
                                         "method.batch=8", "method.warm_start_samples=256"])
         """,
     # The MLP critics (fitted per coordinate after the sharded targets) and every posterior
-    # weight refitted per candidate (the base posterior replicated into the shards).
+    # weight refitted per candidate (the base posterior replicated into the shards): one case.
     "variants": """
-        cases = {
-            name: ("four_rooms_nav_smoke", ["method.policy_hidden=[7]", extra])
-            for name, extra in [("mlp", "method.critic=mlp"), ("full", "method.candidate_fit=full")]
-        }
+        cases = {"mlp-full": ("four_rooms_nav_smoke", [
+            "method.policy_hidden=[7]", "method.critic=mlp", "method.candidate_fit=full"])}
         """,
 }
 _NAMES = {
-    "padding": ["candidate", "current", "subset", "keypoint"],
-    "variants": ["mlp", "full"],
+    "padding": ["candidate", "current-subset", "keypoint"],
+    "variants": ["mlp-full"],
 }
 
 
@@ -76,7 +75,7 @@ def test_sharded_update_equals_unsharded_with_padding(group: str) -> None:
             env = cfg.env.make()
             plain = SkillsetEmpowerment(env, env.default_params, cfg.run_method)
             sharded = SkillsetEmpowerment(env, env.default_params, cfg.run_method, mesh)
-            assert plain.num_params % 2 == 1 or name == "subset"
+            assert plain.num_params % 2 == 1
             assert plain.layered == (name == "keypoint")
             state = jax.jit(plain.init)(jax.random.PRNGKey(0))
             a, ma = jax.jit(plain.update)(state, jax.random.PRNGKey(1))

@@ -123,6 +123,13 @@ class HierPolicyConfig:
     hidden: tuple[int, ...] = param(
         (64, 64), "Hidden widths of the PPO policy and value MLPs.", ge=1
     )
+    net: str = param(
+        "auto",
+        "The PPO policies' network: keypoint (the run's keypoint design over the image, with the"
+        " goal and elapsed time fed to its head; the value stays an MLP), mlp, or auto (keypoint"
+        " where the env declares an image_shape).",
+        choices=("auto", "mlp", "keypoint"),
+    )
     entropy_coef: float = param(0.0, "PPO entropy bonus coefficient.", ge=0)
     init_log_std: float = param(-1.0, "Initial log-std of the PPO Gaussian policies.")
     eval_episodes: int = param(1000, "Episodes of the final deterministic-policy evaluation.", ge=1)

@@ -64,6 +64,7 @@ def _cross_section_problems(cfg: PipelineConfig) -> Iterator[tuple[str, str]]:
         for path, value in (
             ("method.net", getattr(cfg.method, "net", "mlp")),
             ("eval.posterior_net", cfg.eval.posterior_net),
+            ("hier_policy.net", cfg.hier_policy.net),
         ):
             if value == "keypoint":
                 yield (

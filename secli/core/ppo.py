@@ -215,9 +215,12 @@ class Learner:
 class PPO:
     """PPO on one `DecisionEnv`: its episodes, reset when they end, and the `Learner` update."""
 
-    def __init__(self, env: DecisionEnv, settings: PPOSettings) -> None:
+    def __init__(
+        self, env: DecisionEnv, settings: PPOSettings, actor_spec: Net | None = None
+    ) -> None:
+        """`actor_spec`: the policy network (`Learner`; default an MLP of `settings.hidden`)."""
         self.env, self.s = env, settings
-        self.learner = Learner(env.obs_size, env.action_size, settings)
+        self.learner = Learner(env.obs_size, env.action_size, settings, actor_spec=actor_spec)
         self.act = self.learner.act
 
     def init(self, key: jax.Array) -> PPOState:

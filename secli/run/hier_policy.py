@@ -3,7 +3,9 @@
 PPO agents learn the same task (`secli.core.tasks`) for the same number of primitive steps:
 `trained` chooses skills of the run's latest skillset, `untrained` skills of its update-0
 skillset, `vic` (when a VIC run of the same domain is given) skills of that run's latest
-skillset, `flat` primitive actions.  Each agent trains once per PPO seed.  Writes into OUT
+skillset, `flat` primitive actions.  Each agent trains once per PPO seed.  On a domain with
+images (`hier_policy.net: auto`) every agent's policy is a keypoint network over the raw image,
+as the skills' policies are.  Writes into OUT
 (default `RUN_DIR/hier/<task>/`):
 
     summary.json   per agent: final success rate and return of the deterministic policy over
@@ -23,6 +25,7 @@ import math
 import shutil
 import time
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +34,7 @@ import numpy as np
 import orbax.checkpoint as ocp
 
 from secli.core.hier import flat_agent_env, skill_agent_env
+from secli.core.nets import KeypointSpec, keypoint_spec
 from secli.core.ppo import PPO, DecisionEnv, PPOSettings
 from secli.core.tasks import known_tasks, resolve_task
 from secli.errors import UserError
@@ -81,20 +85,24 @@ def hier_policy_run(
         entropy_coef=hp.entropy_coef,
         init_log_std=hp.init_log_std,
     )
+    image_shape = sk.compiled.env.image_shape
+    keypoint = hp.net == "keypoint" or (hp.net == "auto" and image_shape is not None)
+    # A keypoint network reads the raw image (its convolution needs every pixel on one scale).
+    normalize = _identity if keypoint else sk.state.norm
     envs = {
-        "trained": _skill_env(sk, chosen, skills),
-        "untrained": _skill_env(load_skillset(sk.run_dir, 0), chosen, skills),
+        "trained": _skill_env(sk, chosen, skills, normalize),
+        "untrained": _skill_env(load_skillset(sk.run_dir, 0), chosen, skills, normalize),
         "flat": flat_agent_env(
             sk.compiled.env,
             sk.compiled.env_params,
             chosen,
-            sk.state.norm,
+            normalize,
             cfg.method.sigma0,
             skills,
         ),
     }
     if vic_sk is not None:
-        envs["vic"] = _skill_env(vic_sk, chosen, skills)
+        envs["vic"] = _skill_env(vic_sk, chosen, skills, normalize)
     steps_per_iteration = hp.num_envs * hp.rollout_skills * n
     summary: dict[str, Any] = {
         "run_dir": str(sk.run_dir),
@@ -117,8 +125,9 @@ def hier_policy_run(
         flat = name == "flat"
         agent_settings = settings._replace(rollout_len=settings.rollout_len * (n if flat else 1))
         runs, params_of = [], {}
+        actor = _keypoint_actor(cfg, env, image_shape, hp.hidden) if keypoint else None
         train = _trainer(
-            env, agent_settings, iterations, hp.eval_episodes, skills * (n if flat else 1)
+            env, agent_settings, iterations, hp.eval_episodes, skills * (n if flat else 1), actor
         )
         for s in seeds:
             start = time.perf_counter()
@@ -185,7 +194,25 @@ def _agent_summary(runs: list[dict[str, Any]], steps_per_iteration: int) -> dict
     }
 
 
-def _skill_env(sk: Skillset, task: Any, skills_per_episode: int) -> DecisionEnv:
+def _identity(obs: jax.Array) -> jax.Array:
+    return obs
+
+
+def _keypoint_actor(
+    cfg: Any, env: DecisionEnv, image_shape: tuple[int, int, int], hidden: tuple[int, ...]
+) -> KeypointSpec:
+    """An agent's keypoint policy over its observation [image, goal, elapsed fraction]: the
+    run's keypoint maps and sharpness, the image's keypoints and the rest fed to the head."""
+    extra = env.obs_size - int(np.prod(image_shape))
+    maps, sharpness = cfg.method.keypoint_maps, cfg.method.keypoint_sharpness
+    return keypoint_spec(image_shape, maps, extra, hidden, env.action_size, "tanh", sharpness)
+
+
+def _skill_env(
+    sk: Skillset, task: Any, skills_per_episode: int, normalize: Callable[[jax.Array], jax.Array]
+) -> DecisionEnv:
+    """The skill agent's environment over skillset `sk`; `normalize` maps the domain's
+    observation for the agent's policy and value."""
     algo, hp = sk.compiled.algo, sk.cfg.method
 
     def skill_action(obs: jax.Array, z: jax.Array) -> jax.Array:
@@ -195,7 +222,7 @@ def _skill_env(sk: Skillset, task: Any, skills_per_episode: int) -> DecisionEnv:
         sk.compiled.env,
         sk.compiled.env_params,
         task,
-        sk.state.norm,
+        normalize,
         skill_action,
         sk.phi,
         hp.skill_dim,
@@ -204,10 +231,11 @@ def _skill_env(sk: Skillset, task: Any, skills_per_episode: int) -> DecisionEnv:
     )
 
 
-def _trainer(env, settings, iterations, episodes, max_steps):
+def _trainer(env, settings, iterations, episodes, max_steps, actor_spec=None):
     """`train(key) -> (params, curve [per iteration {return, success}], final {return,
-    success})`, compiled once for all the seeds of one agent."""
-    ppo = PPO(env, settings)
+    success})`, compiled once for all the seeds of one agent (policy network `actor_spec`, or
+    PPO's MLP)."""
+    ppo = PPO(env, settings, actor_spec)
 
     @jax.jit
     def run(key):
