@@ -30,7 +30,7 @@ method:
   policy_lr: 3.0e-4             # PPO Adam rate of policy and value MLPs
 
 train:
-  updates: 30000                # a few minutes on 2 cores (PPO updates are cheap)
+  updates: 30000                # about 17 minutes on 2 cores (995 s measured)
   checkpoint_every: 3000
   keep: 3
   log_every: 100
