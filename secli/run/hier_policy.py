@@ -38,7 +38,7 @@ from secli.core.nets import KeypointSpec, keypoint_spec
 from secli.core.ppo import PPO, DecisionEnv, PPOSettings
 from secli.core.tasks import known_tasks, resolve_task
 from secli.errors import UserError
-from secli.run.run_dir import Skillset, load_skillset
+from secli.run.run_dir import LoadedSkillset, load_skillset
 
 AGENTS = ("trained", "untrained", "flat", "vic")
 """Agent names, in their seed-offset order (agent i trains with PRNG key seed + 1000·i)."""
@@ -150,7 +150,7 @@ def hier_policy_run(
     return summary
 
 
-def _vic_skillset(vic: str | Path, sk: Skillset) -> Skillset:
+def _vic_skillset(vic: str | Path, sk: LoadedSkillset) -> LoadedSkillset:
     """The VIC run's latest skillset, refused unless it is VIC on the same domain and n."""
     other = load_skillset(vic)
     if other.cfg.method.id != "vic":
@@ -209,7 +209,10 @@ def _keypoint_actor(
 
 
 def _skill_env(
-    sk: Skillset, task: Any, skills_per_episode: int, normalize: Callable[[jax.Array], jax.Array]
+    sk: LoadedSkillset,
+    task: Any,
+    skills_per_episode: int,
+    normalize: Callable[[jax.Array], jax.Array],
 ) -> DecisionEnv:
     """The skill agent's environment over skillset `sk`; `normalize` maps the domain's
     observation for the agent's policy and value."""

@@ -30,7 +30,7 @@ from secli.core import reach as rc
 from secli.core.evaluate import EvalSettings
 from secli.core.skillset import sample_skillset
 from secli.errors import UserError
-from secli.run.run_dir import CHECKPOINTS, Skillset, load_skillset
+from secli.run.run_dir import CHECKPOINTS, LoadedSkillset, load_skillset
 
 TRAINING_CHOOSER = {
     "skillset_empowerment": "its base posterior psi on the goal's end observations",
@@ -142,7 +142,7 @@ def _rates(affix: str, outcome: rc.Outcome | None, before: bool = False) -> dict
     }
 
 
-def _training_chooser(sk: Skillset) -> Callable[[jax.Array], jax.Array] | None:
+def _training_chooser(sk: LoadedSkillset) -> Callable[[jax.Array], jax.Array] | None:
     """The method's own map from goal observations [N, K, o] to unit skills [N, d], or None
     for a method that keeps none (`TRAINING_CHOOSER`)."""
     algo, state, method = sk.compiled.algo, sk.state, sk.cfg.method.id

@@ -20,7 +20,7 @@ from typing import Any, NamedTuple
 import jax
 
 from secli.config import PipelineConfig, load_pipeline
-from secli.core.skillset import Skillset as CoreSkillset
+from secli.core.skillset import Skillset
 from secli.errors import UserError
 from secli.run.checkpoint import CheckpointGone, Checkpoints
 from secli.run.compiled import Compiled, compile_method
@@ -58,7 +58,7 @@ def no_config(run_dir: Path) -> UserError:
     return UserError(f"{run_dir}: not a run directory (no {CONFIG})")
 
 
-class Skillset(NamedTuple):
+class LoadedSkillset(NamedTuple):
     """The greedy skillset of one checkpoint, ready to roll out (see `load_skillset`)."""
 
     cfg: PipelineConfig
@@ -71,14 +71,14 @@ class Skillset(NamedTuple):
     policy_mean: Callable[[jax.Array, jax.Array], jax.Array]  # (obs [..., o], z [N, d]) -> actions
 
     @property
-    def skillset(self) -> CoreSkillset:
+    def skillset(self) -> Skillset:
         """This checkpoint's greedy skillset as rollouts and evaluation take it."""
         hp = self.cfg.method
         env, params = self.compiled.env, self.compiled.env_params
-        return CoreSkillset(env, params, self.policy_mean, self.phi, hp.sigma0, hp.skill_dim)
+        return Skillset(env, params, self.policy_mean, self.phi, hp.sigma0, hp.skill_dim)
 
 
-def load_skillset(target: str | Path, step: int | None = None) -> Skillset:
+def load_skillset(target: str | Path, step: int | None = None) -> LoadedSkillset:
     """Restore the greedy skillset of a run directory (its latest checkpoint, or `step`) or of a
     checkpoint folder `RUN/checkpoints/<update>`; `UserError` when there is none to restore."""
     run_dir, step = _locate(Path(target), step)
@@ -92,7 +92,7 @@ def load_skillset(target: str | Path, step: int | None = None) -> Skillset:
         state, step = _restore(ckpt, abstract, step)
     phi, pi = compiled.algo.greedy(state)
     policy_mean = jax.tree_util.Partial(_GreedyPolicy(compiled.algo), pi, state.norm)
-    return Skillset(cfg, run_dir, int(step), compiled, state, phi, pi, policy_mean)
+    return LoadedSkillset(cfg, run_dir, int(step), compiled, state, phi, pi, policy_mean)
 
 
 def _restore(ckpt: Checkpoints, abstract: Any, step: int | None) -> tuple[Any, int]:

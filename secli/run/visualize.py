@@ -34,7 +34,7 @@ from secli.errors import UserError
 from secli.run.checkpoint import Checkpoints
 from secli.run.compiled import Compiled
 from secli.run.jsonl import read_records
-from secli.run.run_dir import CHECKPOINTS, EVALS, METRICS, Skillset, load_skillset
+from secli.run.run_dir import CHECKPOINTS, EVALS, METRICS, LoadedSkillset, load_skillset
 
 MIN_SKILLS = 16  # the posterior of h_z.png is fitted on the N rollouts
 COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
@@ -110,7 +110,7 @@ class _Data(NamedTuple):
     phi: np.ndarray  # [] log half-side of the skill cube
 
 
-def _figure_data(key: jax.Array, sk: Skillset, num: int) -> _Data:
+def _figure_data(key: jax.Array, sk: LoadedSkillset, num: int) -> _Data:
     """Roll out `num` i.i.d. skills and 4 skills 12 times each; fit a posterior on the first."""
     arrays = jax.device_get(_sampler(sk.compiled, sk.cfg.method, num)(key, sk.state))
     return _Data(**{k: np.asarray(v) for k, v in arrays.items()})
@@ -131,12 +131,12 @@ def _latest_by_update(records: list[dict[str, Any]]) -> dict[int, dict[str, Any]
     return {r["update"]: r for r in records if "mi_nats" in r}
 
 
-def _run_line(sk: Skillset) -> str:
+def _run_line(sk: LoadedSkillset) -> str:
     """'<name>: <env>, <method>'."""
     return f"{sk.cfg.name}: {sk.cfg.env.id}, {sk.cfg.method.id}"
 
 
-def _update_line(sk: Skillset) -> str:
+def _update_line(sk: LoadedSkillset) -> str:
     """'update K, eval MI x ± y nats' (the latest eval.jsonl record of update K)."""
     record = _latest_by_update(read_records(sk.run_dir / EVALS)).get(sk.update)
     if record is None:
