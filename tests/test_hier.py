@@ -321,7 +321,8 @@ def test_hier_policy_reads_images_with_keypoint_networks(runner, tmp_path: Path,
     from secli.run import hier_policy
 
     run_dir = tmp_path / "qr"
-    sets = ["train.updates=1", "method.batch=4", "method.warm_start_samples=64"]
+    # Update 0 only (the agents' networks are checked, not what they learn): no update compiles.
+    sets = ["train.updates=0", "method.batch=4", "method.warm_start_samples=64"]
     # An MLP skill policy: its normaliser is fitted, and the agents must not read through it.
     sets += ["method.net=mlp", "method.policy_hidden=[2]", "method.posterior_hidden=[4]"]
     sets += ["stages=[train]"]
