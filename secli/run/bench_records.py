@@ -11,7 +11,6 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
-from secli.errors import UserError
 from secli.run import records
 
 BENCH_SCHEMA_VERSION = 1
@@ -79,10 +78,7 @@ def validate(data: Any) -> list[str]:
 
 def from_dict(data: Any, where: str = "record") -> BenchRecord:
     """A `BenchRecord` from a decoded line; a `UserError` naming `where` and the problems."""
-    problems = validate(data)
-    if problems:
-        raise UserError(f"{where}: not a secli bench record: {'; '.join(problems[:3])}")
-    return BenchRecord(**data)
+    return records.checked(data, where, validate, BenchRecord, "bench record")
 
 
 def read(path: Path) -> list[BenchRecord]:

@@ -18,7 +18,6 @@ from typing import Any
 
 import yaml
 
-from secli.errors import UserError
 from secli.run import records
 from secli.run.paper import OURS
 from secli.run.records import EQ7, config_hash
@@ -101,10 +100,7 @@ def validate(data: Any) -> list[str]:
 
 def from_dict(data: Any, where: str = "record") -> ProbeRecord:
     """A `ProbeRecord` from a decoded line; a `UserError` naming `where` and the problems."""
-    problems = validate(data)
-    if problems:
-        raise UserError(f"{where}: not a secli probe record: {'; '.join(problems[:3])}")
-    return ProbeRecord(**data)
+    return records.checked(data, where, validate, ProbeRecord, "probe record")
 
 
 def read(path: Path) -> list[ProbeRecord]:

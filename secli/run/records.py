@@ -137,10 +137,18 @@ def _names(types: tuple[type, ...]) -> str:
 
 def from_dict(data: dict[str, Any], where: str = "record") -> Record:
     """A `Record` from a decoded line; a `UserError` naming `where` and the first problems."""
-    problems = validate(data)
+    return checked(data, where, validate, Record, "benchmark record")
+
+
+def checked(
+    data: Any, where: str, check: Callable[[Any], list[str]], make: Callable[..., T], what: str
+) -> T:
+    """`make(**data)` if `check(data)` finds no problem, else a `UserError` naming `where`, the
+    kind of record (`what`) and the first problems.  Every record schema's `from_dict`."""
+    problems = check(data)
     if problems:
-        raise UserError(f"{where}: not a secli benchmark record: {'; '.join(problems[:3])}")
-    return Record(**data)
+        raise UserError(f"{where}: not a secli {what}: {'; '.join(problems[:3])}")
+    return make(**data)
 
 
 def read(path: Path) -> list[Record]:

@@ -15,9 +15,14 @@ import json
 from pathlib import Path
 from typing import Any
 
-from secli.errors import UserError
 from secli.run.jsonl import read_records
-from secli.run.records import PROVENANCE_KEYS, append_checked, provenance, read_lines
+from secli.run.records import (
+    PROVENANCE_KEYS,
+    append_checked,
+    checked,
+    provenance,
+    read_lines,
+)
 
 RESULT_SCHEMA_VERSION = 1
 KINDS = ("hier_policy", "reach")
@@ -89,10 +94,7 @@ def validate(data: Any) -> list[str]:
 
 def from_dict(data: Any, where: str = "record") -> ResultRecord:
     """A `ResultRecord` from a decoded line; a `UserError` naming `where` and the problems."""
-    problems = validate(data)
-    if problems:
-        raise UserError(f"{where}: not a secli result record: {'; '.join(problems[:3])}")
-    return ResultRecord(**data)
+    return checked(data, where, validate, ResultRecord, "result record")
 
 
 def read(path: Path) -> list[ResultRecord]:
