@@ -269,13 +269,13 @@ def test_train_minutes_stops_at_a_log_line_with_a_checkpoint(smoke_cli, tmp_path
     """train.minutes: a budget of the run's wall_s, checked at log lines; --resume extends it."""
     run_dir = tmp_path / "run"
     budget = ["--set", "train.updates=1000000", "--set", "train.log_every=5"]
-    result = smoke_cli(run_dir, *budget, "--set", "train.minutes=0.0001")  # 6 ms: the first line
+    result = smoke_cli(run_dir, *budget, "--set", "train.minutes=0.000001")  # 60 µs: the first line
     assert result.exit_code == 0, result.output
-    assert "or 0.0001 minutes of training" in result.stdout
+    assert "or 1e-06 minutes of training" in result.stdout
     assert "trained to update 5/1000000 (train.minutes reached" in result.stdout
     assert _steps(run_dir) == [0, 5] and _metrics(run_dir)[-1]["update"] == 5
-    result = smoke_cli(run_dir, *budget, "--set", "train.minutes=0.0001", "--resume")
-    assert "already trained to update 5 (train.minutes = 0.0001)" in result.stdout
+    result = smoke_cli(run_dir, *budget, "--set", "train.minutes=0.000001", "--resume")
+    assert "already trained to update 5 (train.minutes = 1e-06)" in result.stdout
     wall = _metrics(run_dir)[-1]["wall_s"]
     result = smoke_cli(
         run_dir,
