@@ -333,9 +333,9 @@ def test_hier_policy_reads_images_with_keypoint_networks(runner, tmp_path: Path,
     assert result.exit_code == 0, result.output
     seen, real = [], hier_policy._trainer
 
-    def spy(env, *args):
-        seen.append((env, args[-1]))
-        return real(env, *args)
+    def spy(env, *args, actor_spec):
+        seen.append((env, actor_spec))
+        return real(env, *args, actor_spec=actor_spec)
 
     monkeypatch.setattr(hier_policy, "_trainer", spy)
     summary = hier_policy.hier_policy_run(run_dir, iterations=1, log=lambda line: None)
@@ -353,7 +353,9 @@ def test_hier_policy_reads_images_with_keypoint_networks(runner, tmp_path: Path,
     assert [env.action_size for env, _ in seen] == [4, 4, 2]  # skills of d = 4; 2-D actions
 
     seen.clear()
-    monkeypatch.setattr(hier_policy, "_trainer", lambda env, *args: seen.append(args[-1]) or 1 / 0)
+    monkeypatch.setattr(
+        hier_policy, "_trainer", lambda env, *a, actor_spec: seen.append(actor_spec) or 1 / 0
+    )
     config = yaml.safe_load((run_dir / "config.yaml").read_text())
     config["hier_policy"]["net"] = "mlp"
     (run_dir / "config.yaml").write_text(yaml.safe_dump(config))

@@ -127,7 +127,12 @@ def hier_policy_run(
         runs, params_of = [], {}
         actor = _keypoint_actor(cfg, env, image_shape, hp.hidden) if keypoint else None
         train = _trainer(
-            env, agent_settings, iterations, hp.eval_episodes, skills * (n if flat else 1), actor
+            env,
+            agent_settings,
+            iterations,
+            hp.eval_episodes,
+            skills * (n if flat else 1),
+            actor_spec=actor,
         )
         for s in seeds:
             start = time.perf_counter()
@@ -234,7 +239,7 @@ def _skill_env(
     )
 
 
-def _trainer(env, settings, iterations, episodes, max_steps, actor_spec=None):
+def _trainer(env, settings, iterations, episodes, max_steps, *, actor_spec=None):
     """`train(key) -> (params, curve [per iteration {return, success}], final {return,
     success})`, compiled once for all the seeds of one agent (policy network `actor_spec`, or
     PPO's MLP)."""
