@@ -85,6 +85,8 @@ def test_result_records_validate() -> None:
     assert rr.validate(bad) == ["result.agents.flat.per_seed: a success that is not a rate"]
     assert rr.validate(_reach_line() | {"extra": 1}) == ["unknown field 'extra'"]
     assert rr.validate(_reach_line() | {"version": 2}) == ["version 2, expected 1"]
+    assert rr.validate(_reach_line() | {"update": "5"}) == ["update: str, expected int"]
+    assert rr.validate(_reach_line() | {"result": []}) == ["result: list, expected dict"]
     bad = _reach_line()
     del bad["provenance"]["device"]
     assert rr.validate(bad) == ["provenance lacks 'device'"]

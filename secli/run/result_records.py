@@ -20,6 +20,7 @@ from secli.run.records import (
     PROVENANCE_KEYS,
     append_checked,
     checked,
+    field_problems,
     provenance,
     read_lines,
 )
@@ -56,25 +57,34 @@ class ResultRecord:
         return json.dumps(dataclasses.asdict(self))
 
 
+_TYPES: dict[str, tuple[type, ...]] = {
+    "version": (int,),
+    "kind": (str,),
+    "domain": (str,),
+    "method": (str,),
+    "run_dir": (str,),
+    "update": (int,),
+    "mi_nats": (int, float, type(None)),
+    "command": (str,),
+    "result": (dict,),
+    "provenance": (dict,),
+    "note": (str,),
+}
+
+
 def _rate(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool) and 0 <= value <= 1
 
 
 def validate(data: Any) -> list[str]:
     """The problems of one decoded line (empty if it is a valid `ResultRecord`)."""
-    if not isinstance(data, dict):
-        return [f"not a JSON object: {type(data).__name__}"]
-    fields = {f.name for f in dataclasses.fields(ResultRecord)}
-    problems = [f"missing field {k!r}" for k in fields - {"note"} if k not in data]
-    problems += [f"unknown field {k!r}" for k in data if k not in fields]
+    problems = field_problems(data, _TYPES, {"note"})
     if problems:
         return problems
     if data["version"] != RESULT_SCHEMA_VERSION:
         problems.append(f"version {data['version']}, expected {RESULT_SCHEMA_VERSION}")
     if data["kind"] not in KINDS:
         return problems + [f"kind {data['kind']!r}, expected one of {', '.join(KINDS)}"]
-    if not isinstance(data["result"], dict) or not isinstance(data["provenance"], dict):
-        return problems + ["result and provenance must be JSON objects"]
     problems += [f"provenance lacks {k!r}" for k in PROVENANCE_KEYS if k not in data["provenance"]]
     result = data["result"]
     if data["kind"] == "reach":
