@@ -1,4 +1,4 @@
-# Skillset Empowerment on qr_nav, a few minutes on a 2-core CPU (the full CPU run is
+# Skillset Empowerment on qr_nav, about 5 minutes on a 2-core CPU (the full CPU run is
 # qr_nav.yaml).
 #
 #   secli run pipelines/qr_nav_quick.yaml

@@ -1,4 +1,4 @@
-# Skillset Empowerment on qr_pnp, a few minutes on a 2-core CPU (the full CPU run is
+# Skillset Empowerment on qr_pnp, about 5 minutes on a 2-core CPU (the full CPU run is
 # qr_pnp.yaml).
 #
 #   secli run pipelines/qr_pnp_quick.yaml

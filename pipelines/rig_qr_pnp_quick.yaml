@@ -30,7 +30,7 @@ method:
   policy_lr: 3.0e-4             # PPO Adam rate of policy and value MLPs
 
 train:
-  updates: 30000                # a few minutes on 2 cores (PPO updates are cheap)
+  updates: 30000                # tens of minutes on 2 cores (rig_qr_nav_quick: 995 s)
   checkpoint_every: 3000
   keep: 3
   log_every: 100

@@ -28,7 +28,7 @@ method:
   policy_lr: 1.0e-3             # PPO Adam rate, swept on four_rooms_nav (docs/decisions.md)
 
 train:
-  updates: 30000                # a few minutes on 2 cores (PPO updates are cheap)
+  updates: 30000                # about 20 minutes on 2 cores (1224 s measured)
   checkpoint_every: 3000
   keep: 3
   log_every: 100
