@@ -28,7 +28,7 @@ method:
   policy_lr: 1.0e-3             # PPO Adam rate, swept on four_rooms_nav (docs/decisions.md)
 
 train:
-  updates: 30000                # about 24 minutes on 2 cores (1431 s measured)
+  updates: 30000                # about 20 minutes on 2 cores (1431 s measured, machine shared)
   checkpoint_every: 3000
   keep: 3
   log_every: 100
