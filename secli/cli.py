@@ -515,6 +515,14 @@ def hier_policy(
         typer.Option(help=r"Output folder \[default: RUN_DIR/hier/<task>/].", show_default=False),
     ] = None,
     record: RecordOpt = None,
+    force: Annotated[
+        bool,
+        typer.Option(
+            "--force",
+            help="Replace an earlier result in the output folder (refused without it, before"
+            " anything trains).",
+        ),
+    ] = False,
 ) -> None:
     """Train a hierarchical agent whose actions are the run's skills (appendix E).
 
@@ -533,7 +541,7 @@ def hier_policy(
     seeds = seed or [0]
     _check_records_file(record)
     summary = hier_policy_run(
-        run_dir, task=task, iterations=iterations, seed=seeds, vic=vic, out=out
+        run_dir, task=task, iterations=iterations, seed=seeds, vic=vic, out=out, force=force
     )
     _print_hier(summary)
     if record is not None:

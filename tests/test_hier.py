@@ -162,6 +162,45 @@ def test_hier_policy_out_must_not_be_a_file(runner, run_dir: Path, tmp_path: Pat
     assert "--out" in line and "is a file; give a directory" in line
 
 
+def test_hier_policy_keeps_an_earlier_result_without_force(runner, run_dir: Path, tmp_path) -> None:
+    out = tmp_path / "hier"
+    out.mkdir()
+    (out / "summary.json").write_text('{"earlier": true}')
+    result = runner.invoke(
+        app, ["hier-policy", str(run_dir), "--out", str(out), "--iterations", "1"]
+    )
+    assert result.exit_code == 2
+    [line] = result.stderr.splitlines()
+    assert f"{out}: holds an earlier hier-policy result (summary.json)" in line
+    assert "--force" in line and "--out" in line
+    assert (out / "summary.json").read_text() == '{"earlier": true}'
+    assert sorted(p.name for p in out.iterdir()) == ["summary.json"]
+
+
+def test_saved_policies_are_replaced_only_once_the_new_ones_are_saved(
+    tmp_path, monkeypatch
+) -> None:
+    import orbax.checkpoint as ocp
+
+    from secli.run.hier_policy import _save_policies
+
+    path = tmp_path / "policies"
+    _save_policies(path, {"a": jnp.ones(2)})
+    _save_policies(path, {"a": jnp.full(2, 2.0)})  # replaces
+    restored = ocp.StandardCheckpointer().restore(path.resolve())
+    assert np.asarray(restored["a"]).tolist() == [2.0, 2.0]
+
+    def crash(self, *args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(ocp.StandardCheckpointer, "save", crash)
+    with pytest.raises(KeyboardInterrupt):
+        _save_policies(path, {"a": jnp.zeros(2)})
+    monkeypatch.undo()
+    restored = ocp.StandardCheckpointer().restore(path.resolve())
+    assert np.asarray(restored["a"]).tolist() == [2.0, 2.0]  # the earlier policies are intact
+
+
 def test_hier_policy_rejects_a_task_of_another_domain(runner, run_dir: Path) -> None:
     result = runner.invoke(app, ["hier-policy", str(run_dir), "--task", "reach_cell"])
     assert result.exit_code == 2
@@ -306,7 +345,7 @@ def test_the_untrained_agent_gets_the_update_0_skillset(run_dir: Path, monkeypat
 
     monkeypatch.setattr(hier_policy, "_skill_env", spy)
     with pytest.raises(KeyboardInterrupt):
-        hier_policy.hier_policy_run(run_dir, iterations=1)
+        hier_policy.hier_policy_run(run_dir, iterations=1, force=True)
     trained, untrained = seen
     assert (trained.update, untrained.update) == (20, 0)
     assert float(jnp.abs(trained.pi - untrained.pi).max()) > 1e-4
@@ -360,5 +399,5 @@ def test_hier_policy_reads_images_with_keypoint_networks(runner, tmp_path: Path,
     config["hier_policy"]["net"] = "mlp"
     (run_dir / "config.yaml").write_text(yaml.safe_dump(config))
     with pytest.raises(ZeroDivisionError):
-        hier_policy.hier_policy_run(run_dir, iterations=1, log=lambda line: None)
+        hier_policy.hier_policy_run(run_dir, iterations=1, log=lambda line: None, force=True)
     assert seen == [None]

@@ -53,12 +53,15 @@ def hier_policy_run(
     vic: str | Path | None = None,
     out: str | Path | None = None,
     log: Any = print,
+    force: bool = False,
 ) -> dict[str, Any]:
     """Train and compare the agents on a run's skillsets; returns the summary record.
 
     `task`/`iterations` default to the run's `hier_policy` section; `seed` is one PPO seed or a
     list of them; `vic` a VIC run directory of the same domain (adds the `vic` agent);
-    `log(line)` reports progress.
+    `log(line)` reports progress.  An output folder that holds an earlier result is refused
+    before anything trains unless `force`; the result's files are each replaced whole, the
+    summary last, so an interrupted call leaves the earlier result readable.
     """
     seeds = [seed] if isinstance(seed, int) else list(dict.fromkeys(seed))
     sk = load_skillset(target)
@@ -72,6 +75,11 @@ def hier_policy_run(
     out = Path(out) if out is not None else sk.run_dir / "hier" / chosen.name
     if out.exists() and not out.is_dir():
         raise UserError(f"--out {out}: is a file; give a directory")
+    if (out / "summary.json").exists() and not force:
+        raise UserError(
+            f"{out}: holds an earlier hier-policy result (summary.json); pass --force to"
+            " replace it, or --out DIR to write elsewhere"
+        )
     vic_sk = None if vic is None else _vic_skillset(vic, sk)
     skills = chosen.skills_per_episode or hp.skills_per_episode  # the task's, else the run's
     n = int(sk.compiled.env_params.horizon)
@@ -150,7 +158,9 @@ def hier_policy_run(
     out.mkdir(parents=True, exist_ok=True)
     _save_policies(out / "policies", policies)
     summary["figure"] = str(_plot(summary, out / "curves.png"))
-    (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n", encoding="utf-8")
+    partial = out / "summary.json.partial"
+    partial.write_text(json.dumps(summary, indent=1) + "\n", encoding="utf-8")
+    partial.replace(out / "summary.json")
     summary["summary"] = str(out / "summary.json")
     return summary
 
@@ -271,13 +281,22 @@ def _number(x: Any) -> float | None:
 
 
 def _save_policies(path: Path, policies: dict[str, Any]) -> None:
+    """Save `policies` (orbax) as the folder `path`, replacing an earlier one only once the new
+    one is complete."""
     path = path.resolve()  # orbax needs an absolute path
-    if path.exists():
-        shutil.rmtree(path)
+    partial, earlier = path.with_name(path.name + ".partial"), path.with_name(path.name + ".old")
+    for stale in (partial, earlier):
+        if stale.exists():
+            shutil.rmtree(stale)
     checkpointer = ocp.StandardCheckpointer()
-    checkpointer.save(path, policies)
+    checkpointer.save(partial, policies)
     checkpointer.wait_until_finished()
     checkpointer.close()
+    if path.exists():
+        path.rename(earlier)
+    partial.rename(path)
+    if earlier.exists():
+        shutil.rmtree(earlier)
 
 
 def _plot(summary: dict[str, Any], path: Path) -> Path:
@@ -314,5 +333,7 @@ def _plot(summary: dict[str, Any], path: Path) -> Path:
         f"{summary['task']}: hierarchical agents (skillset update {summary['update']},"
         f" update 0{vic}) vs flat PPO\n{over}"
     )
-    fig.savefig(path, dpi=100)
+    partial = path.with_name(path.stem + ".partial" + path.suffix)
+    fig.savefig(partial, dpi=100)
+    partial.replace(path)
     return path

@@ -44,4 +44,5 @@ def run_pipeline(
         elif stage == "visualize":
             report(stage, visualize_run(run_dir))
         else:
-            report(stage, hier_policy_run(run_dir))
+            # the pipeline owns its run's results: a rerun (--resume) replaces them
+            report(stage, hier_policy_run(run_dir, force=True))
