@@ -60,8 +60,9 @@ def hier_policy_run(
     `task`/`iterations` default to the run's `hier_policy` section; `seed` is one PPO seed or a
     list of them; `vic` a VIC run directory of the same domain (adds the `vic` agent);
     `log(line)` reports progress.  An output folder that holds an earlier result is refused
-    before anything trains unless `force`; the result's files are each replaced whole, the
-    summary last, so an interrupted call leaves the earlier result readable.
+    before anything trains unless `force`; each file of the new result replaces the earlier one
+    only once written whole (the summary last), so an interrupted call leaves no half-written
+    file.
     """
     seeds = [seed] if isinstance(seed, int) else list(dict.fromkeys(seed))
     sk = load_skillset(target)
