@@ -25,6 +25,7 @@ from secli.core.evaluate import (
 from secli.core.skillset import sample_skillset
 from secli.errors import DiskError, UserError
 from secli.run.failures import out_of_memory_named
+from secli.run.files import write_whole
 from secli.run.jsonl import read_records
 from secli.run.run_dir import CHECKPOINTS, EVALS, METRICS, load_skillset
 
@@ -167,10 +168,9 @@ def _export(
         "phi": np.float32(record["phi"]),
         "mi_nats": np.float32(record["mi_nats"]),
     }
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
+
+    def write(tmp: Path) -> None:
         with tmp.open("wb") as out:
             np.savez(out, **arrays)
-        tmp.replace(path)
-    finally:
-        tmp.unlink(missing_ok=True)
+
+    write_whole(path, write)

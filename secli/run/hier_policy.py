@@ -38,6 +38,7 @@ from secli.core.nets import KeypointSpec, keypoint_spec
 from secli.core.ppo import PPO, DecisionEnv, PPOSettings
 from secli.core.tasks import known_tasks, resolve_task
 from secli.errors import UserError
+from secli.run.files import write_whole
 from secli.run.run_dir import LoadedSkillset, load_skillset
 
 AGENTS = ("trained", "untrained", "flat", "vic")
@@ -159,9 +160,8 @@ def hier_policy_run(
     out.mkdir(parents=True, exist_ok=True)
     _save_policies(out / "policies", policies)
     summary["figure"] = str(_plot(summary, out / "curves.png"))
-    partial = out / "summary.json.partial"
-    partial.write_text(json.dumps(summary, indent=1) + "\n", encoding="utf-8")
-    partial.replace(out / "summary.json")
+    text = json.dumps(summary, indent=1) + "\n"
+    write_whole(out / "summary.json", lambda tmp: tmp.write_text(text, encoding="utf-8"))
     summary["summary"] = str(out / "summary.json")
     return summary
 
@@ -334,7 +334,4 @@ def _plot(summary: dict[str, Any], path: Path) -> Path:
         f"{summary['task']}: hierarchical agents (skillset update {summary['update']},"
         f" update 0{vic}) vs flat PPO\n{over}"
     )
-    partial = path.with_name(path.stem + ".partial" + path.suffix)
-    fig.savefig(partial, dpi=100)
-    partial.replace(path)
-    return path
+    return write_whole(path, lambda tmp: fig.savefig(tmp, dpi=100))

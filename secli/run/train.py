@@ -28,6 +28,7 @@ from secli.run import distributed
 from secli.run.checkpoint import Checkpoints, is_step_folder
 from secli.run.compiled import Compiled, compile_method, resolve_devices
 from secli.run.failures import StopRequest, out_of_memory_named, stop_on_signal
+from secli.run.files import write_whole
 from secli.run.jsonl import read_records
 from secli.run.metrics_log import MetricsLog
 from secli.run.progress import TrainProgress
@@ -507,6 +508,4 @@ def _truncate_metrics(path: Path, upto: int) -> None:
     if not path.exists():
         return
     kept = [json.dumps(r) + "\n" for r in read_records(path) if r["update"] <= upto]
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text("".join(kept), encoding="utf-8")
-    tmp.replace(path)
+    write_whole(path, lambda tmp: tmp.write_text("".join(kept), encoding="utf-8"))
