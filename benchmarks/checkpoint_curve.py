@@ -5,7 +5,7 @@
 
 Each checkpoint is scored by the run's evaluation protocol (as `secli eval RUN --step N`, which
 also appends to RUN/eval.jsonl; an evaluation already there is reused) and appended to --out as
-one `secli.run.records.Record` (budget = --name; `score_checkpoints`, which
+one `secli.results.records.Record` (budget = --name; `score_checkpoints`, which
 `probes/qr_keypoint.py` also uses).  `--minutes 5 10 20` scores only update 0, the last
 checkpoint within each mark and the last one.  Training minutes come from the run's
 metrics.jsonl: the run's own wall clock, meaningful only if it had the machine to itself.
@@ -18,10 +18,10 @@ import json
 from pathlib import Path
 
 from secli.config import load_pipeline
-from secli.run import records
+from secli.results import records
+from secli.results.jsonl import read_records
 from secli.run.checkpoint import Checkpoints
 from secli.run.evaluate import evaluate_run
-from secli.run.jsonl import read_records
 from secli.run.reproduce import PROVENANCE, score
 from secli.run.run_dir import CHECKPOINTS, CONFIG, EVALS, METRICS
 

@@ -32,10 +32,10 @@ import subprocess
 import sys
 from pathlib import Path
 
-from secli.run.bench_records import BENCH_SCHEMA_VERSION, BenchRecord
-from secli.run.paper import DOMAINS, OURS
-from secli.run.probe_records import PROBE_SCHEMA_VERSION, ProbeRecord
-from secli.run.records import EQ7, SCHEMA_VERSION, Record
+from secli.results.bench_records import BENCH_SCHEMA_VERSION, BenchRecord
+from secli.results.paper import DOMAINS, OURS
+from secli.results.probe_records import PROBE_SCHEMA_VERSION, ProbeRecord
+from secli.results.records import EQ7, SCHEMA_VERSION, Record
 
 ROOT = Path(__file__).parents[1]
 ARCHIVE = ROOT / "benchmarks" / "results" / "archive"

@@ -22,8 +22,8 @@ from pathlib import Path
 
 import matplotlib
 
-from secli.run.curve_tables import runs_of
-from secli.run.records import EQ7, Record, read
+from secli.results.curve_tables import runs_of
+from secli.results.records import EQ7, Record, read
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402

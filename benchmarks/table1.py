@@ -4,7 +4,7 @@
 
 Every option is `secli reproduce`'s (`--domains`, `--methods`, `--seeds`, `--budget`, `--out`;
 see `secli reproduce --help`).  The shipped tables render from benchmarks/results/records/ with
-`python -m secli.run.tables --write`.
+`python -m secli.results.tables --write`.
 """
 
 from __future__ import annotations

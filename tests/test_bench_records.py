@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from secli.errors import UserError
-from secli.run import bench_records
+from secli.results import bench_records
 
 COMMITTED = sorted(
     (Path(__file__).parents[1] / "benchmarks" / "results" / "records" / "bench").glob("*.jsonl")

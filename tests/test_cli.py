@@ -239,7 +239,7 @@ def trained(monkeypatch, tmp_path: Path) -> list[tuple[Any, Path]]:
     record = lambda cfg, run_dir, **kw: calls.append((cfg, run_dir))  # noqa: E731
     monkeypatch.setattr(secli.run.train, "train", record)
     monkeypatch.setattr(secli.run.pipeline, "run_pipeline", record)
-    monkeypatch.setattr("secli.cli._print_train", lambda result: None)
+    monkeypatch.setattr("secli.cli.printers.print_train", lambda result: None)
     return calls
 
 

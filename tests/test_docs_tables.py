@@ -7,16 +7,17 @@ from pathlib import Path
 
 import pytest
 
-from secli.run import cells, curve_tables, tables
-from secli.run.bench_records import BENCH_SCHEMA_VERSION, BenchRecord
-from secli.run.records import EQ7, SCHEMA_VERSION, Record, read
+from secli.results import cells, curve_tables, tables
+from secli.results.bench_records import BENCH_SCHEMA_VERSION, BenchRecord
+from secli.results.records import EQ7, SCHEMA_VERSION, Record, read
 
 
 def test_every_docs_block_matches_the_records() -> None:
     for path in tables.doc_files():
         text = path.read_text(encoding="utf-8")
         assert tables.rewrite(text, str(path)) == text, (
-            f"{path}: a table differs from the records; run `python -m secli.run.tables --write`"
+            f"{path}: a table differs from the records; "
+            "run `python -m secli.results.tables --write`"
         )
     assert tables.TABLE1_MD.read_text(encoding="utf-8") == tables.table1_md()
 

@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 
 from secli.cli import app
-from secli.run import result_records as rr
-from secli.run.records import PROVENANCE_KEYS
+from secli.results import result_records as rr
+from secli.results.records import PROVENANCE_KEYS
 
 ROOT = Path(__file__).parents[1]
 SHIPPED = ROOT / "benchmarks" / "results" / "records" / "results" / "downstream.jsonl"
@@ -165,7 +165,7 @@ def test_hier_policy_compares_four_agents_over_seeds(runner, run_dir: Path, tmp_
 
 
 def test_the_tables_render_the_records() -> None:
-    from secli.run import downstream_tables as dt
+    from secli.results import downstream_tables as dt
 
     hier = _hier_line()
     hier["result"].update(skill_steps=5, vic_run_dir="v", vic_update=7)

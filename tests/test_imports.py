@@ -1,5 +1,5 @@
 """The module graph of secli, function-level imports included, parsed (no JAX): no cycle, and
-imports go one way, cli -> run -> config / algos / envs -> core."""
+imports go one way, cli -> run -> results / config / algos / envs -> core."""
 
 from __future__ import annotations
 
@@ -48,8 +48,9 @@ ALLOWED = {
     "envs": {"envs", "errors"},
     "algos": {"algos", "core", "envs", "errors"},
     "config": {"config", "core", "envs", "errors"},
-    "run": {"run", "config", "algos", "core", "envs", "errors"},
-    "cli": {"cli", "run", "config", "core", "envs", "errors"},
+    "results": {"results", "config", "errors"},
+    "run": {"run", "results", "config", "algos", "core", "envs", "errors"},
+    "cli": {"cli", "run", "results", "config", "core", "envs", "errors"},
     "__main__": {"cli"},
     "errors": set(),
     "secli": set(),

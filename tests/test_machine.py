@@ -3,7 +3,7 @@
 import os
 import platform
 
-from secli.run.machine import cpu_model, describe_machine
+from secli.results.machine import cpu_model, describe_machine
 
 CPUINFO = """processor\t: 0
 model name\t: Intel(R) Xeon(R) Processor @ 2.00GHz

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from secli.run.jsonl import read_records
+from secli.results.jsonl import read_records
 
 pytestmark = pytest.mark.slow  # every test here starts processes or compiles for long
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from secli.errors import UserError
-from secli.run import probe_records
+from secli.results import probe_records
 
 ROOT = Path(__file__).parents[1]
 RECORDS = ROOT / "benchmarks" / "results" / "records"

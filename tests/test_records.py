@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 
 from secli.errors import UserError
-from secli.run import records
-from secli.run.records import SCHEMA_VERSION, Record, append, config_hash, read, validate
+from secli.results import records
+from secli.results.records import SCHEMA_VERSION, Record, append, config_hash, read, validate
 
 ROOT = Path(__file__).parents[1]
 COMMITTED = sorted((ROOT / "benchmarks" / "results" / "records").glob("*.jsonl"))

@@ -10,8 +10,9 @@ import pytest
 
 from secli.cli import app
 from secli.errors import UserError
-from secli.run import budgets, records, reproduce, tables
-from secli.run.records import EQ7
+from secli.results import budgets, records, tables
+from secli.results.records import EQ7
+from secli.run import reproduce
 
 
 def test_the_documented_example_is_one_run() -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from secli.run import stats
+from secli.results import stats
 
 
 def test_iqm_is_the_mean_of_the_middle_half() -> None:

@@ -9,7 +9,7 @@ each underlying-state dimension as a fraction of its spread over all skills, and
 held-out Ĩ (`secli eval`'s protocol, `--eval-repeats` repeats of eval.samples, default one) of
 the same skillset rolled out with that σ0.  The run is trained and scored at its pipeline's σ0;
 the others show what the noise takes.  Prints, and with `--out` appends, one probe record
-(`secli.run.probe_records.ProbeRecord`, probe `action_noise`) per σ0.  Used in
+(`secli.results.probe_records.ProbeRecord`, probe `action_noise`) per σ0.  Used in
 docs/decisions.md ("Action noise σ0 = 0.1 everywhere"), experiments/qr_domains.md and
 experiments/mountain_car.md.
 """
@@ -26,7 +26,7 @@ import numpy as np
 
 from secli.core.evaluate import evaluate
 from secli.core.skillset import sample_skillset
-from secli.run import probe_records
+from secli.results import probe_records
 from secli.run.evaluate import eval_settings
 from secli.run.run_dir import CONFIG, load_skillset
 

@@ -9,7 +9,7 @@ grid of `--bins` cells per dimension over the reachable set's bounding box; the 
 the cells each occupies, the fraction of reachable cells the skillset reaches, and each set's
 plug-in entropy on the grid (nats).  For low-dimensional continuous states (mountain car,
 four rooms).  Prints, and with `--out` appends, one probe record
-(`secli.run.probe_records.ProbeRecord`, probe `coverage`).
+(`secli.results.probe_records.ProbeRecord`, probe `coverage`).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from secli.core.skillset import Skillset, sample_skillset
-from secli.run import probe_records
+from secli.results import probe_records
 from secli.run.run_dir import CONFIG, load_skillset
 
 REACH_SIGMAS = (0.5, 10.0)

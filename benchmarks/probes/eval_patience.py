@@ -7,7 +7,7 @@ For each checkpoint (default: every kept one) and each patience (validation chec
 without improvement before the fresh posterior stops; the shipped protocol uses 8), the run's
 evaluation protocol with `secli eval`'s key, so every setting sees the same samples and splits
 and only the stopping rule differs (patience 8 reproduces `secli eval RUN --step N`).  Prints,
-and with `--out` appends, one benchmark record (`secli.run.records.Record`, budget
+and with `--out` appends, one benchmark record (`secli.results.records.Record`, budget
 `eval_patience`, the patience and the evaluation's seconds in its `eval`) per (checkpoint,
 patience).  Used in docs/decisions.md ("Evaluation").
 """
@@ -22,7 +22,7 @@ from pathlib import Path
 import jax
 
 from secli.core.evaluate import NO_INFORMATION_PER_DIM, evaluate
-from secli.run import records
+from secli.results import records
 from secli.run.checkpoint import Checkpoints
 from secli.run.evaluate import eval_settings
 from secli.run.reproduce import record_of

@@ -17,9 +17,10 @@ from pathlib import Path
 import numpy as np
 
 from secli.config import load_pipeline
-from secli.run import records, reproduce
-from secli.run.budgets import RunSpec
-from secli.run.jsonl import read_records
+from secli.results import records
+from secli.results.budgets import RunSpec
+from secli.results.jsonl import read_records
+from secli.run import reproduce
 from secli.run.run_dir import METRICS
 
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from secli.run.jsonl import read_records
+from secli.results.jsonl import read_records
 from secli.run.run_dir import METRICS
 
 

@@ -20,9 +20,9 @@ import argparse
 import sys
 from pathlib import Path
 
+from secli.results.budgets import KEEP_ALL, NO_CAP, RunSpec
+from secli.results.paper import OURS
 from secli.run import reproduce
-from secli.run.budgets import KEEP_ALL, NO_CAP, RunSpec
-from secli.run.paper import OURS
 
 sys.path.insert(0, str(Path(__file__).parents[1]))
 from checkpoint_curve import score_checkpoints  # noqa: E402  (benchmarks/checkpoint_curve.py)

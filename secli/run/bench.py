@@ -23,7 +23,7 @@ import jax.numpy as jnp
 
 from secli.config import PipelineConfig, load_pipeline
 from secli.errors import UserError
-from secli.run.machine import describe_machine
+from secli.results.machine import describe_machine
 
 
 def matmul_flops_per_s(n: int = 1024, repeats: int = 10) -> float:

@@ -24,9 +24,9 @@ from secli.core.evaluate import (
 )
 from secli.core.skillset import sample_skillset
 from secli.errors import DiskError, UserError
+from secli.results.jsonl import read_records
 from secli.run.failures import out_of_memory_named
 from secli.run.files import write_whole
-from secli.run.jsonl import read_records
 from secli.run.run_dir import CHECKPOINTS, EVALS, METRICS, load_skillset
 
 

@@ -3,7 +3,7 @@
 `collect` reads each run's config.yaml and the latest-update record of its eval.jsonl (written by
 `secli eval`), `aggregate` groups the runs by (domain, method): every seed's value, the
 interquartile mean of the runs that did not collapse with its stratified-bootstrap interval
-(`secli.run.stats`; a collapsed run is listed, never averaged in), and `notes` adds the
+(`secli.results.stats`; a collapsed run is listed, never averaged in), and `notes` adds the
 probability of improvement of Skillset Empowerment over VIC and of eq. 16 over eq. 7.
 `to_table` / `to_markdown` / `to_records` render the groups.  Nothing here imports JAX.
 """
@@ -24,9 +24,9 @@ from rich.text import Text
 from secli.config import METHODS as CONFIG_METHODS
 from secli.config.methods import form_of
 from secli.errors import UserError
-from secli.run import stats
-from secli.run.jsonl import read_records
-from secli.run.paper import DOMAINS, OURS, PAPER
+from secli.results import stats
+from secli.results.jsonl import read_records
+from secli.results.paper import DOMAINS, OURS, PAPER
 
 CURRENT = f"{OURS} (current)"  # the eq. 7 ablation: posterior trained on the current skillset
 

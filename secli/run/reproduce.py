@@ -1,5 +1,5 @@
 """`secli reproduce`: the benchmark driver.  Expands a named budget's run specs
-(`secli.run.budgets`) over domains, methods and seeds, trains and scores each run in a folder
+(`secli.results.budgets`) over domains, methods and seeds, trains and scores each run in a folder
 the user names, and renders its Table 1 beside the shipped figures.
 
 Layout of OUT:
@@ -28,10 +28,10 @@ import yaml
 from secli.config import load_pipeline
 from secli.config.methods import form_of
 from secli.errors import UserError
-from secli.run import budgets, records, tables
-from secli.run.budgets import NO_CAP, RunSpec
-from secli.run.jsonl import read_records
-from secli.run.records import EQ7
+from secli.results import budgets, records, tables
+from secli.results.budgets import NO_CAP, RunSpec
+from secli.results.jsonl import read_records
+from secli.results.records import EQ7
 from secli.run.run_dir import CHECKPOINTS, CONFIG, EVALS, METRICS
 
 PIPELINES = tables.ROOT / "pipelines"

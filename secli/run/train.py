@@ -24,12 +24,12 @@ from rich.console import Console
 
 from secli.config import PipelineConfig, config_to_dict, dump_yaml
 from secli.errors import DiskError, DivergedError, UserError
+from secli.results.jsonl import read_records
 from secli.run import distributed
 from secli.run.checkpoint import Checkpoints, is_step_folder
 from secli.run.compiled import Compiled, compile_method, resolve_devices
 from secli.run.failures import StopRequest, out_of_memory_named, stop_on_signal
 from secli.run.files import write_whole
-from secli.run.jsonl import read_records
 from secli.run.metrics_log import MetricsLog
 from secli.run.progress import TrainProgress
 from secli.run.run_dir import (

@@ -31,9 +31,9 @@ from matplotlib.patches import Rectangle
 from secli.core.figures import ROLLOUTS, SKILLS, figure_sampler
 from secli.envs.base import PlotLayout
 from secli.errors import UserError
+from secli.results.jsonl import read_records
 from secli.run.checkpoint import Checkpoints
 from secli.run.compiled import Compiled
-from secli.run.jsonl import read_records
 from secli.run.run_dir import CHECKPOINTS, EVALS, METRICS, LoadedSkillset, load_skillset
 
 MIN_SKILLS = 16  # the posterior of h_z.png is fitted on the N rollouts

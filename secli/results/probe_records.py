@@ -18,9 +18,9 @@ from typing import Any
 
 import yaml
 
-from secli.run import records
-from secli.run.paper import OURS
-from secli.run.records import EQ7, config_hash
+from secli.results import records
+from secli.results.paper import OURS
+from secli.results.records import EQ7, config_hash
 
 PROBE_SCHEMA_VERSION = 1
 

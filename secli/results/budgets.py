@@ -11,8 +11,8 @@ from __future__ import annotations
 import dataclasses
 
 from secli.config.validate import NO_CAP as UPDATES_NO_CAP
-from secli.run.paper import OURS
-from secli.run.records import EQ7
+from secli.results.paper import OURS
+from secli.results.records import EQ7
 
 BASELINES = ("vic", "gcrl", "rig")
 METHODS = (OURS, EQ7, *BASELINES)

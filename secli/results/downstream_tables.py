@@ -1,7 +1,8 @@
 """Docs tables of the downstream and zero-shot reaching results, rendered from result records.
 
-The records are `benchmarks/results/records/results/downstream.jsonl` (`secli.run.result_records`).
-Blocks (`secli.run.tables` embeds them between `<!-- secli:table NAME -->` markers):
+The records are `benchmarks/results/records/results/downstream.jsonl`
+(`secli.results.result_records`).
+Blocks (`secli.results.tables` embeds them between `<!-- secli:table NAME -->` markers):
 
     reach           per scored skillset: Ĩ, then the success rate within the goal's tolerance
                     (± binomial stderr) of each chooser, and the default chooser's distance
@@ -15,7 +16,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from secli.run.result_records import ResultRecord, read
+from secli.results.result_records import ResultRecord, read
 
 ROOT = Path(__file__).parents[2]
 RECORDS = ROOT / "benchmarks" / "results" / "records" / "results" / "downstream.jsonl"

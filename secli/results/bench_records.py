@@ -11,7 +11,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
-from secli.run import records
+from secli.results import records
 
 BENCH_SCHEMA_VERSION = 1
 

@@ -5,7 +5,7 @@ agents' final success rates and returns per PPO seed) or one `secli reach` resul
 its `--json` object), with the run it scored, the command that produced it and where it ran.
 `secli hier-policy --record FILE` and `secli reach --record FILE` append them; the shipped
 ones are `benchmarks/results/records/results/downstream.jsonl`, which docs/downstream.md and
-docs/reach.md render (`secli.run.downstream_tables`).  Nothing here imports JAX.
+docs/reach.md render (`secli.results.downstream_tables`).  Nothing here imports JAX.
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ import json
 from pathlib import Path
 from typing import Any
 
-from secli.run.jsonl import read_records
-from secli.run.records import (
+from secli.results.jsonl import read_records
+from secli.results.records import (
     PROVENANCE_KEYS,
     append_checked,
     checked,

@@ -11,10 +11,10 @@ from __future__ import annotations
 from collections import defaultdict
 from collections.abc import Iterable
 
-from secli.run import stats
-from secli.run.budgets import METHODS
-from secli.run.paper import DOMAINS, PAPER
-from secli.run.records import Record
+from secli.results import stats
+from secli.results.budgets import METHODS
+from secli.results.paper import DOMAINS, PAPER
+from secli.results.records import Record
 
 COLLAPSED = "✗"
 

@@ -42,7 +42,9 @@ class Record:
     """
 
     version: int
-    budget: str  # a named budget of `secli.run.budgets.BUDGETS`, a probe's or a curve set's name
+    budget: (
+        str  # a named budget of `secli.results.budgets.BUDGETS`, a probe's or a curve set's name
+    )
     domain: str  # env.id
     method: str  # method.id, or `EQ7`
     seed: int
@@ -233,7 +235,7 @@ def provenance() -> dict[str, Any]:
     import jax
     import jaxlib
 
-    from secli.run.machine import describe_machine
+    from secli.results.machine import describe_machine
 
     try:
         version = importlib.metadata.version("secli")

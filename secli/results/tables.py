@@ -7,7 +7,7 @@ user's; then the probability of improvement for the paper's comparisons.  A coll
 marked and left out of the estimate, never averaged in.
 
 Docs embed rendered blocks between `<!-- secli:table NAME -->` and `<!-- /secli:table -->`
-(NAME in `BLOCKS`); `python -m secli.run.tables --write` rewrites every block of README.md and
+(NAME in `BLOCKS`); `python -m secli.results.tables --write` rewrites every block of README.md and
 docs/**/*.md (and benchmarks/results/table1.md), `--check` exits 1 if one differs.
 """
 
@@ -18,9 +18,9 @@ import re
 import sys
 from pathlib import Path
 
-from secli.run import curve_tables, downstream_tables, stats
-from secli.run.budgets import BUDGETS
-from secli.run.cells import (
+from secli.results import curve_tables, downstream_tables, stats
+from secli.results.budgets import BUDGETS
+from secli.results.cells import (
     COLLAPSED,
     estimate,
     group,
@@ -29,8 +29,8 @@ from secli.run.cells import (
     per_seed,
     updates,
 )
-from secli.run.paper import OURS
-from secli.run.records import EQ7, Record, read
+from secli.results.paper import OURS
+from secli.results.records import EQ7, Record, read
 
 ROOT = Path(__file__).parents[2]
 SHIPPED = ROOT / "benchmarks" / "results" / "records"
@@ -183,13 +183,13 @@ def doc_files(root: Path = ROOT) -> list[Path]:
 def table1_md() -> str:
     """benchmarks/results/table1.md: every shipped budget's table."""
     parts = [f"## Table 1, budget `{b}`\n\n{_block(b)}" for b in SHIPPED_BUDGETS]
-    head = "<!-- rendered by `python -m secli.run.tables --write`; do not edit -->\n\n"
+    head = "<!-- rendered by `python -m secli.results.tables --write`; do not edit -->\n\n"
     return head + "\n".join(parts)
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
-        prog="python -m secli.run.tables",
+        prog="python -m secli.results.tables",
         description="Render the results tables from benchmarks/results/records/ into the docs.",
     )
     mode = ap.add_mutually_exclusive_group(required=True)

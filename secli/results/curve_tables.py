@@ -21,12 +21,12 @@ from collections import Counter, defaultdict
 from collections.abc import Callable
 from pathlib import Path
 
-from secli.run import bench_records
-from secli.run.bench_records import BenchRecord
-from secli.run.budgets import BUDGETS, METHODS
-from secli.run.cells import COLLAPSED, estimate, group, machines, order, paper, per_seed, value
-from secli.run.paper import DOMAINS, OURS
-from secli.run.records import EQ7, Record, read
+from secli.results import bench_records
+from secli.results.bench_records import BenchRecord
+from secli.results.budgets import BUDGETS, METHODS
+from secli.results.cells import COLLAPSED, estimate, group, machines, order, paper, per_seed, value
+from secli.results.paper import DOMAINS, OURS
+from secli.results.records import EQ7, Record, read
 
 ROOT = Path(__file__).parents[2]
 RECORDS = ROOT / "benchmarks" / "results" / "records"
