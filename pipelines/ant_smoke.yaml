@@ -1,4 +1,4 @@
-# Brax Ant, tiny: checks the wiring in a test (needs the brax extra).
+# Ant, tiny: checks the wiring in a test (needs the brax extra).
 
 name: ant_smoke
 seed: 0
@@ -6,6 +6,7 @@ seed: 0
 env:
   id: ant
   horizon: 3
+  backend: mujoco               # MuJoCo through the host callback: compiles in seconds
 
 method:
   id: skillset_empowerment

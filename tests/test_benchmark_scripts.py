@@ -52,3 +52,23 @@ def test_plot_curves_draws_every_figure_from_the_shipped_records(tmp_path: Path)
         "table1_qr.png"
     }
     assert all(p.stat().st_size > 10_000 for p in tmp_path.glob("*.png"))
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(
+    __import__("importlib").util.find_spec("brax") is None, reason="needs the brax extra"
+)
+def test_the_device_ant_script_runs_a_tiny_pipeline(tmp_path: Path) -> None:
+    """benchmarks/device/ant.sh, as an accelerator runs it, on the smoke pipeline: bench, a
+    train.minutes-limited run and its evaluation, with each stage's time; a second call into the
+    same folder is refused before anything runs."""
+    out = tmp_path / "ant"
+    script = BENCHMARKS / "device" / "ant.sh"
+    args = ["bash", str(script), str(out), "pipelines/ant_smoke.yaml", "0.05"]
+    done = subprocess.run(args, cwd=BENCHMARKS.parent, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
+    stages = [line.split()[0] for line in (out / "times.txt").read_text().splitlines()]
+    assert stages == ["bench", "train", "eval"]
+    assert "mi_nats" in (out / "eval.json").read_text() and (out / "bench.json").is_file()
+    again = subprocess.run(args, cwd=BENCHMARKS.parent, capture_output=True, text=True)
+    assert again.returncode == 2 and "exists" in again.stderr

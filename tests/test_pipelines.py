@@ -30,7 +30,7 @@ TINY = [
 
 @pytest.mark.parametrize(
     "path",
-    [pytest.param(p, marks=NEEDS_BRAX) if p.stem.startswith("ant") else p for p in PIPELINES],
+    [pytest.param(p, marks=NEEDS_BRAX) if "ant" in p.stem.split("_") else p for p in PIPELINES],
     ids=lambda p: p.stem,
 )
 def test_pipeline_validates(path):

@@ -18,7 +18,7 @@ import re
 import sys
 from pathlib import Path
 
-from secli.results import curve_tables, downstream_tables, stats
+from secli.results import curve_tables, downstream_tables, sim_tables, stats
 from secli.results.budgets import BUDGETS
 from secli.results.cells import (
     COLLAPSED,
@@ -151,6 +151,7 @@ BLOCKS = {
     },
     **curve_tables.BLOCKS,
     **downstream_tables.BLOCKS,
+    **sim_tables.BLOCKS,
 }
 """The blocks docs may embed, per shipped budget B (`quick`: Table 1 at 5000 updates / equal
 wall clock on QR; `converged`): `table1:B` (the table, the probability of improvement, the
