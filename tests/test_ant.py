@@ -128,3 +128,22 @@ def test_the_ant_quick_pipelines_share_one_simulator_and_body() -> None:
     assert se.env == vic.env and se.env.params["backend"] == "mujoco"
     for key in ("skill_dim", "policy_hidden", "sigma0"):
         assert getattr(se.method, key) == getattr(vic.method, key), key
+
+
+def test_reach_xy_rewards_the_torso_distance_to_a_goal_in_the_disc() -> None:
+    """ant:reach_xy: goals fill the 1.5 m disc; a skill end's reward is minus the torso's
+    distance, success within the torso's radius, for the host simulator's state."""
+    from secli.core.tasks import ANT_GOAL_RADIUS, TASKS
+
+    task, env = TASKS["ant:reach_xy"], _host_ant()
+    p = env.default_params
+    goals = jax.vmap(lambda k: task.sample_goal(k, p))(
+        jax.random.split(jax.random.PRNGKey(0), 4000)
+    )
+    radius = np.linalg.norm(np.asarray(goals), axis=1)
+    assert radius.max() <= ANT_GOAL_RADIUS + 1e-6 and 0.45 < np.mean(radius < 1.06) < 0.55
+    _, state = env.reset(jax.random.PRNGKey(0))  # the torso at (0, 0)
+    reward, success, _ = task.skill_end_reward(state, jnp.asarray([0.3, 0.4]), p)
+    np.testing.assert_allclose(reward, -0.5, rtol=1e-6)
+    assert not bool(success)
+    assert bool(task.skill_end_reward(state, jnp.asarray([0.2, 0.0]), p)[1])

@@ -31,7 +31,8 @@ def test_task_names_resolve() -> None:
     assert resolve_task("four_rooms_nav", "four_rooms_nav:reach_offset") is not None
     assert resolve_task("four_rooms_nav", "qr_nav:reach_cell") is None
     assert resolve_task("qr_pnp", "auto") is TASKS["qr_pnp:place_object_cell"]
-    assert resolve_task("ant", "auto") is None
+    assert resolve_task("ant", "auto") is TASKS["ant:reach_xy"]
+    assert resolve_task("my_env", "auto") is None
     assert tasks_of("mountain_car") == ["reach_flag"]
 
 

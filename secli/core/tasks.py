@@ -13,6 +13,10 @@ Tasks (ENV:TASK):
 - four_rooms_pnp:place_object -- the same for the object's in-room offset.
 - qr_nav:reach_cell -- a goal cell (top-left of the 2x2 agent) uniform over the grid; at each skill
   end, reward -|agent cell - goal cell| (Euclidean, cells); success on the goal cell.
+- ant:reach_xy -- a goal torso position g uniform in the disc of radius ANT_GOAL_RADIUS = 1.5 m
+  around the start (about three skills' reach: one skill of random torques ends a median 0.48 m
+  from the start); at each skill end, reward -|torso (x, y) - g|; success within
+  ANT_TOLERANCE = 0.25 m (the torso's radius: the torso covers the goal).
 - mountain_car:reach_flag -- Gymnasium MountainCarContinuous's reward: -0.1·a² of the action a as
   given (unclipped, as Gymnasium) per physics step and +100 on reaching the flag (x >= 0.45 with
   v >= 0, checked after each primitive step of `action_repeat` physics steps); success there.
@@ -49,6 +53,7 @@ import jax.numpy as jnp
 GOAL_TOLERANCE = 0.5  # four rooms: success radius around the goal offset
 FLAG_POSITION, FLAG_VELOCITY = 0.45, 0.0  # Gymnasium MountainCarContinuous-v0
 VISITS = 3  # visit_offsets: goals per episode
+ANT_GOAL_RADIUS, ANT_TOLERANCE = 1.5, 0.25  # ant:reach_xy, metres
 
 Outcome = tuple[jax.Array, jax.Array, jax.Array]
 """(reward float32, success bool, the goal afterwards [goal_size])."""
@@ -135,6 +140,22 @@ def _cell_goal(key: jax.Array, p: Any) -> jax.Array:
     return jax.random.randint(key, (2,), 0, p.size - 1).astype(jnp.float32)
 
 
+def _disc_goal(key: jax.Array, p: Any) -> jax.Array:
+    """A point uniform in the disc of radius ANT_GOAL_RADIUS: float32 [2]."""
+    k_r, k_a = jax.random.split(key)
+    radius = ANT_GOAL_RADIUS * jnp.sqrt(jax.random.uniform(k_r))
+    angle = jax.random.uniform(k_a, (), jnp.float32, 0.0, 2 * jnp.pi)
+    return radius * jnp.stack([jnp.cos(angle), jnp.sin(angle)])
+
+
+def _torso_xy(state: Any) -> jax.Array:
+    """The ant's torso (x, y) [2] from either simulator's state: the host simulator's float64
+    halves (`hi`, `lo`), or Brax's observation."""
+    if hasattr(state, "hi"):
+        return state.hi[:2] + state.lo[:2]
+    return state.obs[:2]
+
+
 def _flag_reward(action: jax.Array, state: Any, goal: jax.Array, p: Any) -> Outcome:
     a = jnp.asarray(action, jnp.float32)[0]  # unclipped: Gymnasium penalises the raw action
     at_flag = (state.position >= FLAG_POSITION) & (state.velocity >= FLAG_VELOCITY)
@@ -204,6 +225,16 @@ _TASKS = (
         _no_step_reward,
         lambda s, g, p: _sparse_reward(s.obj.astype(jnp.float32), g, 0.0),
         skills_per_episode=4,
+    ),
+    Task(
+        "ant",
+        "reach_xy",
+        2,
+        2,
+        _scaled(lambda p: ANT_GOAL_RADIUS),
+        _disc_goal,
+        _no_step_reward,
+        lambda s, g, p: _distance_reward(_torso_xy(s), g, ANT_TOLERANCE),
     ),
     Task(
         "mountain_car",

@@ -119,6 +119,17 @@ BUDGETS = {
             ),
         ),
         Budget(
+            "ant_cpu",
+            "Ant at a CPU budget: Skillset Empowerment's ant_quick pipeline (2000 updates of"
+            " |π| = 344, 16 coordinates an update), VIC for 60 minutes; MuJoCo's C simulator",
+            "about 2 h per seed on a 2-core laptop-class CPU (each method about 60 min), plus"
+            " evaluation; needs the brax extra",
+            (
+                RunSpec("ant", OURS, "ant_quick.yaml"),
+                RunSpec("ant", "vic", "vic_ant_quick.yaml", _minutes(60)),
+            ),
+        ),
+        Budget(
             "smoke",
             "20 updates of a tiny four-rooms pipeline per method: checks the harness end to end;"
             " its numbers mean nothing",
@@ -135,7 +146,8 @@ BUDGETS = {
         ),
     ]
 }
-"""`quick` is the Table 1 budget, `converged` the converged table, `smoke` a minutes-long check."""
+"""`quick` is the Table 1 budget, `converged` the converged table, `ant_cpu` Ant's row at a CPU
+budget, `smoke` a minutes-long check."""
 
 
 def expand(

@@ -142,7 +142,7 @@ def _block(budget: str, improvement: bool = True) -> str:
     return render_table1(shipped(budget), budget, source=source, improvement=improvement)
 
 
-SHIPPED_BUDGETS = ("quick", "converged")
+SHIPPED_BUDGETS = ("quick", "converged", "ant_cpu")
 BLOCKS = {
     **{f"table1:{b}": (lambda b=b: _block(b)) for b in SHIPPED_BUDGETS},
     **{f"table1-only:{b}": (lambda b=b: _block(b, improvement=False)) for b in SHIPPED_BUDGETS},
