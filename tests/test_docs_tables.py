@@ -22,6 +22,15 @@ def test_every_docs_block_matches_the_records() -> None:
     assert tables.TABLE1_MD.read_text(encoding="utf-8") == tables.table1_md()
 
 
+def test_no_placeholder_reaches_a_rendered_block() -> None:
+    """A `{NAME}` left in a renderer's text (an f-string prefix forgotten) shows in no block."""
+    import re
+
+    for name, render in tables.BLOCKS.items():
+        left = re.findall(r"\{[A-Za-z_][A-Za-z0-9_.]*\}", render())
+        assert not left, f"block {name} shows {left[0]}"
+
+
 def test_rewrite_replaces_only_the_block() -> None:
     doc = "intro\n<!-- secli:table table1:quick -->\nstale 6.14\n<!-- /secli:table -->\nafter\n"
     new = tables.rewrite(doc)

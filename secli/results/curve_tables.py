@@ -71,7 +71,7 @@ def render_curves(records: list[Record], source: str) -> str:
         "Held-out Ĩ(Z; S_n) in nats at every scored checkpoint of each run, as `updates"
         " (training minutes, compile included, evaluations excluded, where the run recorded"
         " them): Ĩ`, the last in bold; ms/update is the last checkpoint's training time over"
-        " its updates (a run that shared the machine reads slower). {COLLAPSED} marks a checkpoint"
+        f" its updates (a run that shared the machine reads slower). {COLLAPSED} marks a checkpoint"
         f" at the no-information value. Machine: {machines(records)}. Records: `{source}`.",
         "",
         "| pipeline | method | seed | untrained | checkpoints | ms/update | paper | run |",
