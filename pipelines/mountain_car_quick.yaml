@@ -3,8 +3,7 @@
 #   secli run pipelines/mountain_car_quick.yaml
 #
 # Keys left out take their defaults (secli/config/); docs/decisions.md explains each choice the
-# paper leaves open.  Measured: 4.46 nats after 5 minutes (seed 0;
-# benchmarks/results/archive/long_runs.jsonl).
+# paper leaves open.  Measured: 3.49 nats at update 5000 (seed 0; docs/reach.md).
 
 name: mountain_car_quick
 seed: 0

@@ -5,7 +5,7 @@
 #
 # Keys left out take their defaults (secli/config/); docs/decisions.md explains each choice the
 # paper leaves open.  Never trained to its length on a CPU; the same MLP design at a CPU size
-# read 1.24 nats after 30 minutes (docs/results.md).
+# read 1.24 nats after 30.6 minutes (docs/experiments/qr_results.md).
 
 name: qr_nav_accelerator
 seed: 0

@@ -5,7 +5,7 @@
 #
 # Keys left out take their defaults (secli/config/); docs/decisions.md explains each choice the
 # paper leaves open.  Never trained to its length on a CPU; the same MLP design at a CPU size
-# read -0.58 nats after 30 minutes (docs/results.md).
+# read −0.58 nats after 30.3 minutes (docs/experiments/mlp_design_and_throughput.md).
 
 name: qr_pnp_accelerator
 seed: 0

@@ -116,3 +116,33 @@ def test_smoke_pipeline_runs_end_to_end(runner, smoke_run, reference: Path) -> N
     assert result.exit_code == 0, result.output
     again = json.loads(result.stdout)
     assert {k: again[k] for k in record} == record
+
+
+def test_every_figure_in_a_pipeline_header_is_on_the_page_it_cites() -> None:
+    """A pipeline's header comments state measured figures only: each number given in nats
+    appears on a docs page the header cites."""
+    import re
+
+    root = Path(__file__).parents[1]
+    for path in PIPELINES:
+        header = "".join(
+            line[1:]
+            for line in path.read_text(encoding="utf-8").splitlines(True)
+            if line.startswith("#")
+        )
+        header = " ".join(header.split())
+        pages = re.findall(r"docs/[\w/.-]+\.md", header)
+        numbers = [
+            n.replace("−", "-")
+            for group in re.findall(
+                r"((?:[-−]?\d+\.\d+(?: ±[\d.]+)?[,/ ]*(?:and )?)+) ?nats", header
+            )
+            for n in re.findall(r"[-−]?\d+\.\d+", group)
+        ]
+        if not numbers:
+            continue
+        assert pages, f"{path.name}: figures {numbers} without the page that holds them"
+        text = " ".join((root / page).read_text(encoding="utf-8") for page in pages)
+        text = text.replace("−", "-")
+        missing = [n for n in numbers if not re.search(rf"(?<![\d.]){re.escape(n)}(?!\d)", text)]
+        assert not missing, f"{path.name}: {missing} are not on {', '.join(pages)}"
