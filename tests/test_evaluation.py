@@ -111,3 +111,44 @@ def test_the_posterior_is_scored_on_held_out_rows_only() -> None:
     r = evaluate(jax.random.PRNGKey(0), skillset, settings)
     print(f"cluttered: {r.per_repeat}")
     assert 0.1 < r.mi_nats < 0.7, r.per_repeat
+
+
+@pytest.mark.slow
+def test_the_test_rows_play_no_part_in_fitting_or_selecting_the_posterior(monkeypatch) -> None:
+    """Two sample sets that differ only in the rows the protocol holds out for scoring give the
+    posterior the same normalised training and validation rows, the same early stopping and the
+    same parameters: the held-out rows reach the posterior only when it is scored.  Guards a
+    normaliser fitted on every row, and training or early stopping on the test rows."""
+    from secli.core import evaluate as ev
+
+    settings = EvalSettings(samples=200, max_steps=60, eval_every=20, patience=2)
+    key, n = jax.random.PRNGKey(3), 200
+    obs = jax.random.normal(jax.random.PRNGKey(4), (n, 3))
+    u = jax.random.uniform(jax.random.PRNGKey(5), (n, 2), minval=-1, maxval=1)
+    perm = np.asarray(jax.random.permutation(jax.random.fold_in(key, 1), n))
+    test_rows = perm[int(n * settings.train_fraction) + int(n * settings.val_fraction) :]
+    obs_b = obs.at[test_rows].set(100.0 * obs[test_rows] + 7.0)
+    u_b = u.at[test_rows].set(-u[test_rows])
+    seen: list[tuple] = []
+    real_fit, real_score = ev.post.fit_early_stopping, ev.post.mi_estimate
+
+    def fit(key, spec, *rows, **kw):
+        seen.append(tuple(np.asarray(r) for r in rows))
+        result = real_fit(key, spec, *rows, **kw)
+        seen.append((np.asarray(result.psi),))
+        return result
+
+    def score(spec, psi, x, z):
+        seen.append((np.asarray(psi),))
+        return real_score(spec, psi, x, z)
+
+    monkeypatch.setattr(ev.post, "fit_early_stopping", fit)
+    monkeypatch.setattr(ev.post, "mi_estimate", score)
+    mi_a = float(ev.held_out_mi(key, obs, u, settings))
+    mi_b = float(ev.held_out_mi(key, obs_b, u_b, settings))
+    half = len(seen) // 2
+    assert half == 3
+    for a, b in zip(seen[:half], seen[half:], strict=True):
+        for x, y in zip(a, b, strict=True):
+            np.testing.assert_array_equal(x, y)
+    assert mi_a != mi_b  # the test rows do reach the score: the check above could fail
