@@ -95,7 +95,8 @@ def _table(cls: type, prefix: str, skip: tuple[str, ...] = ()) -> list[str]:
             "Flat spellings, still accepted (a saved config.yaml of an earlier version uses"
             " them): each is the grouped key beside it. One that the chosen form does not use"
             " is an error (e.g. `critic_hidden` with `critic: linear`), as is the same key given"
-            " both ways in a file (a `--set` one wins over the file's).",
+            " both ways with different values, in the file or by `--set` (the same value both"
+            " ways is one setting).",
             "",
             "| flat key | grouped key |",
             "| --- | --- |",

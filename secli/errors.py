@@ -53,3 +53,18 @@ class DiskError(UserError):
     """A file could not be written: a full or read-only disk, no permission (exit 5)."""
 
     code = ExitCode.DISK
+
+
+def out_of_memory(error: BaseException) -> str | None:
+    """What an out-of-memory error says (its first line, at most 160 characters); None if
+    `error` is not one.  A MemoryError is, and so is XLA's RESOURCE_EXHAUSTED or "Out of memory"
+    (an allocation that fails while a computation is dispatched comes as INTERNAL), but not
+    tensorstore's RESOURCE_EXHAUSTED of a failed write: a full disk."""
+    first = (str(error).strip().splitlines() or [""])[0]
+    if isinstance(error, MemoryError):
+        return first[:160] or "MemoryError"
+    if "writing" in first.lower() or not (
+        first.startswith("RESOURCE_EXHAUSTED") or "Out of memory" in first
+    ):
+        return None
+    return first[:160]

@@ -221,9 +221,13 @@ def test_the_same_setting_given_twice_in_a_file(write) -> None:
         UserError, match=r"method\.critic_steps: given twice, as critic_steps and as critic\.steps"
     ):
         load_pipeline(write(text))
-    # the same value both ways is no conflict, and a --set wins over the file
-    assert _method(write, text=text.replace("steps: 4", "steps: 3")).critic == MLPCritic(steps=3)
-    assert _method(write, "method.critic_steps=8", text=text).critic == MLPCritic(steps=8)
+    # the same value both ways is no conflict; a --set that disagrees with the file is refused
+    same = text.replace("steps: 4", "steps: 3")
+    assert _method(write, text=same).critic == MLPCritic(steps=3)
+    with pytest.raises(
+        UserError, match=r"method\.critic_steps=8 \(from --set\), method\.critic\.steps=3"
+    ):
+        _method(write, "method.critic_steps=8", text=same)
 
 
 def test_the_command_line_exits_2_with_one_line(write) -> None:

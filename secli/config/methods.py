@@ -18,7 +18,14 @@ import importlib
 from collections.abc import Iterator
 from typing import Any, ClassVar
 
-from secli.config.fields import param
+from secli.config.fields import (
+    MAX_BATCH,
+    MAX_MAPS,
+    MAX_SAMPLES,
+    MAX_SKILL_DIM,
+    MAX_WIDTH,
+    param,
+)
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -70,8 +77,10 @@ class MethodConfig:
 class _SkillsetForm(MethodConfig):
     """The skillset every method learns: d-dim skills, the policy MLP f_pi, its action noise."""
 
-    skill_dim: int = param(2, "Dimension d of a skill vector z.", ge=1)
-    policy_hidden: tuple[int, ...] = param((32,), "Hidden widths of the policy MLP f_pi.", ge=1)
+    skill_dim: int = param(2, "Dimension d of a skill vector z.", ge=1, cap=MAX_SKILL_DIM)
+    policy_hidden: tuple[int, ...] = param(
+        (32,), "Hidden widths of the policy MLP f_pi.", ge=1, cap=MAX_WIDTH
+    )
     policy_init_scale: float = param(
         1.0, "Scale of the initial policy's output-layer weights.", gt=0
     )
@@ -88,7 +97,9 @@ class _SkillsetForm(MethodConfig):
         " declare an image_shape) a 1x1 convolution, spatial soft-argmax keypoints and an MLP.",
         choices=("mlp", "keypoint"),
     )
-    keypoint_maps: int = param(2, "Feature maps (= keypoints) of a keypoint network.", ge=1)
+    keypoint_maps: int = param(
+        2, "Feature maps (= keypoints) of a keypoint network.", ge=1, cap=MAX_MAPS
+    )
     keypoint_sharpness: float = param(
         10.0, "Inverse temperature of a keypoint network's spatial softmax.", gt=0
     )
@@ -96,6 +107,7 @@ class _SkillsetForm(MethodConfig):
         8,
         "Feature maps of keypoint posteriors (net: keypoint; 8: one per RGB-cube corner).",
         ge=1,
+        cap=MAX_MAPS,
     )
 
 
@@ -113,7 +125,7 @@ class MLPCritic:
     """`critic: {form: mlp}`: the paper's small MLP Q(Delta) per coordinate (eq. 17)."""
 
     form: ClassVar[str] = "mlp"
-    hidden: tuple[int, ...] = param((16,), "Hidden widths of each MLP critic.", ge=1)
+    hidden: tuple[int, ...] = param((16,), "Hidden widths of each MLP critic.", ge=1, cap=MAX_WIDTH)
     lr: float = param(1e-2, "Adam learning rate of the MLP critics.", gt=0)
     steps: int = param(5, "MLP critic Adam steps per update.", ge=1)
 
@@ -165,14 +177,19 @@ class SkillsetEmpowermentConfig(_SkillsetForm):
         " rollouts (candidate, the paper's eq. 16) or the base one itself (current, eq. 7).",
     )
     posterior_hidden: tuple[int, ...] = param(
-        (64, 64), "Hidden widths of each posterior MLP q_psi.", ge=1
+        (64, 64), "Hidden widths of each posterior MLP q_psi.", ge=1, cap=MAX_WIDTH
     )
     posterior_lr: float = param(1e-3, "Adam learning rate of the posteriors.", gt=0)
     posterior_steps: int = param(2, "Base-posterior Adam steps per update (greedy rollouts).", ge=1)
     warm_start_samples: int = param(
-        4096, "Rollouts of the initial skillset used to warm-start every posterior.", ge=16
+        4096,
+        "Rollouts of the initial skillset used to warm-start every posterior.",
+        ge=16,
+        cap=MAX_SAMPLES,
     )
-    batch: int = param(64, "Skills rolled out per candidate skillset per update (B).", ge=2)
+    batch: int = param(
+        64, "Skills rolled out per candidate skillset per update (B).", ge=2, cap=MAX_BATCH
+    )
     perturb_std: float = param(0.05, "Perturbation sigma_p of one policy parameter.", gt=0)
     coordinates_per_update: int = param(
         0,
@@ -185,7 +202,7 @@ class SkillsetEmpowermentConfig(_SkillsetForm):
     phi_init: float = param(0.0, "Initial phi (log half-side of the skill cube).")
     phi_bound: float = param(2.0, "phi is squashed into (-phi_bound, phi_bound).", gt=0)
     actor_hidden: tuple[int, ...] = param(
-        (32,), "Hidden widths of the actors f_mu, f_lambda.", ge=1
+        (32,), "Hidden widths of the actors f_mu, f_lambda.", ge=1, cap=MAX_WIDTH
     )
     actor_lr: float = param(1e-4, "Adam learning rate of the pi actor f_lambda.", ge=0)
     phi_actor_lr: float = param(1e-4, "Adam learning rate of the phi actor f_mu.", ge=0)
@@ -206,13 +223,17 @@ class SkillsetEmpowermentConfig(_SkillsetForm):
         " paper's small MLP.",
     )
     normalizer_samples: int = param(
-        1024, "Random-action rollouts used to fit the observation normaliser.", ge=16
+        1024,
+        "Random-action rollouts used to fit the observation normaliser.",
+        ge=16,
+        cap=MAX_SAMPLES,
     )
     # Performance only: these change memory use and speed, never a result.
     candidate_chunk: int = param(
         256,
         "Candidate skillsets rolled out together (memory/cache trade-off; same results).",
         ge=1,
+        cap=MAX_BATCH,
         performance=True,
     )
 
@@ -259,17 +280,20 @@ class SkillsetEmpowermentConfig(_SkillsetForm):
 class _PPOSkillsConfig(_SkillsetForm):
     """Fields every PPO-trained baseline shares (`secli.algos.ppo_skills`)."""
 
-    batch: int = param(64, "Skills rolled out per update (B).", ge=2)
+    batch: int = param(64, "Skills rolled out per update (B).", ge=2, cap=MAX_BATCH)
     policy_lr: float = param(3e-4, "PPO Adam learning rate of the policy and value MLPs.", gt=0)
     ppo_epochs: int = param(4, "PPO epochs per update.", ge=1)
     ppo_minibatches: int = param(4, "PPO minibatches per epoch.", ge=1)
     ppo_clip: float = param(0.2, "PPO ratio clip.", gt=0)
     gae_lambda: float = param(0.95, "GAE lambda (the skill's n steps, undiscounted).", ge=0, le=1)
     value_hidden: tuple[int, ...] = param(
-        (64, 64), "Hidden widths of the value MLP V(s_t, c(z), t/n).", ge=1
+        (64, 64), "Hidden widths of the value MLP V(s_t, c(z), t/n).", ge=1, cap=MAX_WIDTH
     )
     normalizer_samples: int = param(
-        1024, "Random-action rollouts used to fit the observation normaliser.", ge=16
+        1024,
+        "Random-action rollouts used to fit the observation normaliser.",
+        ge=16,
+        cap=MAX_SAMPLES,
     )
 
 
@@ -288,7 +312,7 @@ class VICConfig(_PPOSkillsConfig):
     )
     phi: float = param(0.0, "Fixed phi (log half-side of the skill cube).")
     posterior_hidden: tuple[int, ...] = param(
-        (64, 64), "Hidden widths of the posterior MLP q_psi.", ge=1
+        (64, 64), "Hidden widths of the posterior MLP q_psi.", ge=1, cap=MAX_WIDTH
     )
     posterior_lr: float = param(1e-3, "Adam learning rate of the posterior.", gt=0)
     posterior_steps: int = param(2, "Posterior Adam steps per update (on its rollouts).", ge=1)
@@ -325,17 +349,19 @@ class RIGConfig(_PPOSkillsConfig):
     needs = {"reachable_observation": "the environment's reachable observations"}
     elsewhere = "use gcrl on four rooms"
 
-    skill_dim: int = param(4, "Latent (goal) dimension d of the VAE.", ge=1)
+    skill_dim: int = param(4, "Latent (goal) dimension d of the VAE.", ge=1, cap=MAX_SKILL_DIM)
     goal_std: float = param(
         0.2, "Std sigma_g of the fixed latent posterior N(z_g; mu_enc(s_n), sigma_g^2).", gt=0
     )
     vae_hidden: tuple[int, ...] = param(
-        (64,), "Hidden widths of the VAE encoder and decoder.", ge=1
+        (64,), "Hidden widths of the VAE encoder and decoder.", ge=1, cap=MAX_WIDTH
     )
     vae_obs_std: float = param(0.1, "Std of the VAE's Gaussian pixel likelihood.", gt=0)
-    vae_samples: int = param(20000, "Reachable observations in the VAE's dataset.", ge=16)
+    vae_samples: int = param(
+        20000, "Reachable observations in the VAE's dataset.", ge=16, cap=MAX_SAMPLES
+    )
     vae_steps: int = param(5000, "VAE Adam steps at init.", ge=1)
-    vae_batch: int = param(256, "VAE minibatch size.", ge=1)
+    vae_batch: int = param(256, "VAE minibatch size.", ge=1, cap=MAX_BATCH)
     vae_lr: float = param(1e-3, "VAE Adam learning rate.", gt=0)
 
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 from typing import TYPE_CHECKING, Any
 
-from secli.config.fields import REQUIRED, param
+from secli.config.fields import MAX_BATCH, MAX_MAPS, MAX_SAMPLES, MAX_WIDTH, REQUIRED, param
 from secli.config.methods import METHODS, MethodConfig
 
 if TYPE_CHECKING:
@@ -72,7 +72,9 @@ class TrainConfig:
 class EvalConfig:
     """The `eval:` section."""
 
-    samples: int = param(8192, "Monte Carlo samples per empowerment estimate.", ge=16)
+    samples: int = param(
+        8192, "Monte Carlo samples per empowerment estimate.", ge=16, cap=MAX_SAMPLES
+    )
     repeats: int = param(5, "Independent repeats of the estimate (for its spread).", ge=1)
     posterior_net: str = param(
         "auto",
@@ -81,7 +83,10 @@ class EvalConfig:
         choices=("auto", "mlp", "keypoint"),
     )
     keypoint_maps: int = param(
-        8, "Feature maps of a keypoint evaluation posterior (8: one per RGB-cube corner).", ge=1
+        8,
+        "Feature maps of a keypoint evaluation posterior (8: one per RGB-cube corner).",
+        ge=1,
+        cap=MAX_MAPS,
     )
 
 
@@ -89,7 +94,7 @@ class EvalConfig:
 class VisualizeConfig:
     """The `visualize:` section."""
 
-    skills: int = param(1000, "Number of skills drawn in the plots.", ge=1)
+    skills: int = param(1000, "Number of skills drawn in the plots.", ge=1, cap=MAX_SAMPLES)
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -113,15 +118,18 @@ class HierPolicyConfig:
         " tasks that do not fix their own (the sparse tasks do; secli.core.tasks).",
         ge=1,
     )
-    num_envs: int = param(64, "Parallel episodes PPO collects from.", ge=1)
+    num_envs: int = param(64, "Parallel episodes PPO collects from.", ge=1, cap=MAX_BATCH)
     rollout_skills: int = param(
-        8, "Skills per episode slot per iteration (flat agent: n times as many actions).", ge=1
+        8,
+        "Skills per episode slot per iteration (flat agent: n times as many actions).",
+        ge=1,
+        cap=MAX_BATCH,
     )
     learning_rate: float = param(1e-3, "PPO Adam learning rate.", gt=0)
     epochs: int = param(4, "PPO epochs over each rollout.", ge=1)
     minibatches: int = param(4, "PPO minibatches per epoch.", ge=1)
     hidden: tuple[int, ...] = param(
-        (64, 64), "Hidden widths of the PPO policy and value MLPs.", ge=1
+        (64, 64), "Hidden widths of the PPO policy and value MLPs.", ge=1, cap=MAX_WIDTH
     )
     net: str = param(
         "auto",
@@ -132,7 +140,9 @@ class HierPolicyConfig:
     )
     entropy_coef: float = param(0.0, "PPO entropy bonus coefficient.", ge=0)
     init_log_std: float = param(-1.0, "Initial log-std of the PPO Gaussian policies.")
-    eval_episodes: int = param(1000, "Episodes of the final deterministic-policy evaluation.", ge=1)
+    eval_episodes: int = param(
+        1000, "Episodes of the final deterministic-policy evaluation.", ge=1, cap=MAX_SAMPLES
+    )
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)

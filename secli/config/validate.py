@@ -91,7 +91,7 @@ def load_pipeline(
     except (OSError, UnicodeDecodeError) as e:
         raise UserError(f"{source}: cannot read: {getattr(e, 'strerror', None) or e}") from e
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_UniqueKeyLoader)
     except yaml.YAMLError as e:
         raise UserError(f"{source}: {_yaml_problem(e)}") from e
     if data is None:
@@ -217,7 +217,9 @@ def _apply_overrides(
         if not eq or not all(parts):
             raise UserError(f"{source}: --set {item!r}: expected KEY=VALUE, e.g. train.updates=10")
         try:
-            value = yaml.safe_load(text)
+            value = yaml.load(text, Loader=_UniqueKeyLoader)
+        except DuplicateKeyError as e:
+            raise UserError(f"{source}: --set {item!r}: VALUE {e.problem}") from e
         except yaml.YAMLError as e:
             raise UserError(f"{source}: --set {item!r}: VALUE is not valid YAML") from e
         node = data
@@ -249,9 +251,17 @@ class _Validator:
         self.overridden: tuple[str, ...] = ()
 
     def fail(self, path: str, message: str) -> UserError:
-        by_set = any(path == k or path.startswith((k + ".", k + "[")) for k in self.overridden)
         where = f"{path}: " if path else ""
-        return UserError(f"{self.source}: {where}{message}{' (from --set)' if by_set else ''}")
+        by_set = " (from --set)" if self.by_set(path) else ""
+        return UserError(f"{self.source}: {where}{message}{by_set}")
+
+    def by_set(self, path: str) -> bool:
+        """Whether key `path` (or a section holding it) was given with --set."""
+        return any(path == k or path.startswith((k + ".", k + "[")) for k in self.overridden)
+
+    def origin(self, path: str) -> str:
+        """Where key `path` was given: "from --set" or "in the file"."""
+        return "from --set" if self.by_set(path) else "in the file"
 
     def mapping(self, data: Any, path: str) -> dict:
         if not isinstance(data, dict):
@@ -309,7 +319,9 @@ class _Validator:
 
         An alias that the chosen form does not use means nothing and fails, except in a config
         written in full by an earlier version (it names every alias of that setting, the unused
-        ones at their defaults): those are dropped, as that version ignored them.
+        ones at their defaults): those are dropped, as that version ignored them.  An alias and
+        its grouped key given different values fail too, wherever each was given (the file or
+        --set): neither spelling wins over the other.
         """
         aliases: dict[str, tuple[str, str]] = getattr(cls, "aliases", {})
         if not any(key in data for key in aliases):
@@ -342,12 +354,13 @@ class _Validator:
                         f"means nothing with {group}: {variant.form} (it is the {sub} of"
                         f" {group}: {owner}); remove it, or set {group}: {owner}",
                     )
-                by_set = _join(path, key) in self.overridden
-                if sub in node and node[sub] != value and not by_set:  # a --set one wins
-                    raise self.fail(
-                        _join(path, key),
-                        f"given twice, as {key} and as {group}.{sub}; keep one (the grouped"
-                        f" spelling is {group}.{sub})",
+                if sub in node and node[sub] != value:  # in the file, by --set or one each
+                    flat, grouped = _join(path, key), _join(path, f"{group}.{sub}")
+                    raise UserError(
+                        f"{self.source}: {flat}: given twice, as {key} and as {group}.{sub}, with"
+                        f" different values: {flat}={_show(value)} ({self.origin(flat)}),"
+                        f" {grouped}={_show(node[sub])} ({self.origin(grouped)}); keep one"
+                        f" (the grouped spelling is {group}.{sub})"
                     )
                 node[sub] = value
             data[group] = node
@@ -462,9 +475,14 @@ class _Validator:
             return
         bounds = [(op, rules[op]) for op in _BOUNDS if rules.get(op) is not None]
         if not all(_BOUNDS[op][0](value, bound) for op, bound in bounds):
+            # A size's cap (an `le` with a `why`) is said, with why, only to a value above it.
+            capped = bool(rules.get("why")) and not _BOUNDS["le"][0](value, rules["le"])
+            if rules.get("why") and not capped:
+                bounds = [(op, bound) for op, bound in bounds if op != "le"]
             kind = "an integer" if isinstance(value, int) else "a number"
             allowed = " and ".join(f"{_BOUNDS[op][1]} {bound}" for op, bound in bounds)
-            raise self.fail(path, f"expected {kind} {allowed}, got {value}")
+            why = f" ({rules['why']})" if capped else ""
+            raise self.fail(path, f"expected {kind} {allowed}, got {value}{why}")
 
 
 @functools.cache
@@ -501,8 +519,42 @@ def _hint_of(default: Any) -> Any:
     return next((t for t in (bool, int, float, str) if isinstance(default, t)), Any)
 
 
+class DuplicateKeyError(yaml.YAMLError):
+    """A mapping of a YAML document gives one key twice (`_UniqueKeyLoader`)."""
+
+    def __init__(self, key: Any, line: int, first: int) -> None:
+        self.problem = (
+            f"gives key {_show(key)} twice (first at line {first}), and YAML would keep only"
+            " the last one silently; remove or merge one of them"
+        )
+        super().__init__(f"line {line}: {self.problem}")
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, except that a mapping giving one key twice is a `DuplicateKeyError`
+    naming the key and the line of the second one.  A key that a merge (`<<: *base`) brings in
+    may still be set beside it: that is an override YAML defines."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        seen: dict[Any, int] = {}
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                continue
+            key, line = self.construct_object(key_node, deep=True), key_node.start_mark.line + 1
+            try:
+                if key in seen:
+                    raise DuplicateKeyError(key, line, seen[key])
+                seen[key] = line
+            except TypeError:  # an unhashable key: the base class says so
+                continue
+        return super().construct_mapping(node, deep)
+
+
 def _yaml_problem(e: yaml.YAMLError) -> str:
-    """'line N: malformed YAML: what (while doing what at line M)' from a PyYAML error."""
+    """'line N: malformed YAML: what (while doing what at line M)' from a PyYAML error; a
+    duplicate key's own line (`DuplicateKeyError`)."""
+    if isinstance(e, DuplicateKeyError):
+        return str(e)
     mark, context = getattr(e, "problem_mark", None), getattr(e, "context", None)
     text = f"line {mark.line + 1}: " if mark else ""
     text += f"malformed YAML: {getattr(e, 'problem', None) or e}"

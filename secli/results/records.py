@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from secli.errors import UserError
+from secli.results.jsonl import text_lines
 
 SCHEMA_VERSION = 1
 EQ7 = "skillset_empowerment_eq7"
@@ -163,11 +164,10 @@ def read_lines(path: Path, make: Callable[[Any, str], T]) -> list[T]:
     not exist); `make` raises a `UserError` naming that place for a line of the wrong shape.
 
     A line cut short by a crash (the last one, not valid JSON) is skipped; any other line that
-    is not JSON is a `UserError` naming the file and line.  Every record schema reads this way.
+    is not JSON, or not UTF-8 (`jsonl.text_lines`), is a `UserError` naming the file and line.
+    Every record schema reads this way.
     """
-    if not path.is_file():
-        return []
-    lines = path.read_text(encoding="utf-8").splitlines()
+    lines = text_lines(path)
     out = []
     for i, line in enumerate(lines, 1):
         if not line.strip():

@@ -22,6 +22,7 @@ import jax
 import jax.numpy as jnp
 
 from secli.config import PipelineConfig, load_pipeline
+from secli.config.fields import MAX_WIDTH, SIZE_CAP
 from secli.errors import UserError
 from secli.results.machine import describe_machine
 
@@ -124,6 +125,14 @@ def bench(
 ) -> dict[str, Any]:
     """Time `pipeline` at every (size factor, device count); returns the JSON-able result."""
     base = load_pipeline(pipeline, overrides)
+    for k in sizes:
+        widths = [k * h for h in base.method.policy_hidden]
+        if any(w > MAX_WIDTH for w in widths):
+            raise UserError(
+                f"--sizes {k}: the policy's hidden widths {list(base.method.policy_hidden)} times"
+                f" {k} are {widths}, above the cap of a hidden width, {MAX_WIDTH} ({SIZE_CAP});"
+                f" give --sizes at most {MAX_WIDTH // max(base.method.policy_hidden)}"
+            )
     available = len(jax.devices())
     if max(devices) > available:
         raise UserError(

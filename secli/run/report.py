@@ -1,19 +1,23 @@
 """`secli report`: the paper's Table 1 from evaluated run directories.
 
 `collect` reads each run's config.yaml and the latest-update record of its eval.jsonl (written by
-`secli eval`), `aggregate` groups the runs by (domain, method): every seed's value, the
-interquartile mean of the runs that did not collapse with its stratified-bootstrap interval
-(`secli.results.stats`; a collapsed run is listed, never averaged in), and `notes` adds the
-probability of improvement of Skillset Empowerment over VIC and of eq. 16 over eq. 7.
+`secli eval`; a run whose record is unusable is left out with a warning), `aggregate` groups the
+runs by (domain, method): every seed's value, the interquartile mean of the runs that did not
+collapse with its stratified-bootstrap interval (`secli.results.stats`; a collapsed run is
+listed, never averaged in), and `notes` adds the probability of improvement of Skillset
+Empowerment over VIC and of eq. 16 over eq. 7.
 `to_table` / `to_markdown` / `to_records` render the groups.  Nothing here imports JAX.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
+import reprlib
 import statistics
+import sys
 from collections import Counter, defaultdict
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +29,7 @@ from secli.config import METHODS as CONFIG_METHODS
 from secli.config.methods import form_of
 from secli.errors import UserError
 from secli.results import stats
-from secli.results.jsonl import read_records
+from secli.results.jsonl import numbered_records
 from secli.results.paper import DOMAINS, OURS, PAPER
 
 CURRENT = f"{OURS} (current)"  # the eq. 7 ablation: posterior trained on the current skillset
@@ -78,6 +82,11 @@ class Group:
     shared_seeds: list[int]  # seeds used by more than one run
 
 
+def _warn(line: str) -> None:
+    """`collect`'s default warning: the line on stderr."""
+    print(line, file=sys.stderr)
+
+
 def run_dirs(paths: Iterable[Path]) -> list[Path]:
     """The run directories among `paths`: a path with a config.yaml, or else the subdirectories
     of it, or of its subdirectories, that have one (`checkpoints/` or `checkpoints/<name>/` of
@@ -99,12 +108,24 @@ def run_dirs(paths: Iterable[Path]) -> list[Path]:
     return list(found.values())
 
 
-def collect(paths: Iterable[Path]) -> list[RunResult]:
-    """The latest evaluation (last-written record of the highest update) of each run directory."""
-    return [_read_run(d) for d in run_dirs(paths)]
+def collect(paths: Iterable[Path], warn: Callable[[str], None] = _warn) -> list[RunResult]:
+    """The latest evaluation (last-written record of the highest update) of each run directory.
+
+    A run whose latest evaluation is unusable (its `EVAL_KEYS` not finite numbers, e.g. an
+    eval.jsonl edited by hand) is left out with one `warn` line naming the file and line, so the
+    other runs are still reported; a `UserError` if that leaves none.
+    """
+    dirs = run_dirs(paths)
+    results = [r for r in (_read_run(d, warn) for d in dirs) if r is not None]
+    if dirs and not results:
+        raise UserError(
+            "no run left to report: the latest evaluation of every run is unusable (see the"
+            " warnings); evaluate them again with `secli eval RUN_DIR`"
+        )
+    return results
 
 
-def _read_run(run_dir: Path) -> RunResult:
+def _read_run(run_dir: Path, warn: Callable[[str], None]) -> RunResult | None:
     path = run_dir / "config.yaml"
     try:
         cfg = yaml.safe_load(path.read_text(encoding="utf-8"))
@@ -114,10 +135,20 @@ def _read_run(run_dir: Path) -> RunResult:
         raise UserError(msg) from None
     if method == OURS and form_of(cfg["method"].get("posterior")) == "current":
         method = CURRENT
-    records = _eval_records(run_dir / "eval.jsonl")
+    evals = run_dir / "eval.jsonl"
+    records = _eval_records(evals)
     if not records:
         raise UserError(f"{run_dir}: no evaluation in eval.jsonl; run `secli eval {run_dir}` first")
-    latest = max(reversed(records), key=lambda r: r["update"])
+    line, latest = max(records, key=lambda r: (r[1]["update"], r[0]))
+    for key in sorted(EVAL_KEYS):
+        value = latest[key]
+        if not _finite_number(value):
+            warn(
+                f"secli: warning: {evals}:{line}: {key} is {type(value).__name__}"
+                f" {reprlib.repr(value)}, not a finite number; {run_dir} is left out of the report"
+                f" (evaluate it again: secli eval {run_dir})"
+            )
+            return None
     return RunResult(
         run_dir=run_dir,
         domain=domain,
@@ -245,6 +276,12 @@ def to_records(groups: list[Group]) -> list[dict[str, Any]]:
     return [dataclasses.asdict(g) for g in groups]
 
 
-def _eval_records(path: Path) -> list[dict[str, Any]]:
-    """The evaluation records of an eval.jsonl that carry every key of `EVAL_KEYS`."""
-    return [r for r in read_records(path) if r.keys() >= EVAL_KEYS]
+def _finite_number(value: Any) -> bool:
+    """Whether `value` is an int or float (a bool is neither) other than nan and ±inf."""
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _eval_records(path: Path) -> list[tuple[int, dict[str, Any]]]:
+    """(line number, record) of the evaluation records of an eval.jsonl that carry every key of
+    `EVAL_KEYS`."""
+    return [(i, r) for i, r in numbered_records(path) if r.keys() >= EVAL_KEYS]
