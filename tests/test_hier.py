@@ -172,8 +172,7 @@ def test_hier_policy_keeps_an_earlier_result_without_force(runner, run_dir: Path
     )
     assert result.exit_code == 2
     [line] = result.stderr.splitlines()
-    assert f"{out}: holds an earlier hier-policy result (summary.json)" in line
-    assert "--force" in line and "--out" in line
+    assert f"{out / 'summary.json'}: not written by secli" in line  # the user's, not secli's
     assert (out / "summary.json").read_text() == '{"earlier": true}'
     assert sorted(p.name for p in out.iterdir()) == ["summary.json"]
 

@@ -88,7 +88,7 @@ def test_untrained_figures_coexist(nav: Path, tmp_path: Path) -> None:
     # A checkpoint folder works as a target too.
     paths = vis.visualize_run(nav / "checkpoints" / "2", out=tmp_path / "figs", skills=SKILLS)
     assert {p.name for p in paths} >= ENTROPY | {"before_after.png"}
-    assert len(list((tmp_path / "figs").iterdir())) == len(ENTROPY) * 2 + 2
+    assert len(list((tmp_path / "figs").glob("*.png"))) == len(ENTROPY) * 2 + 2
 
 
 def test_bad_input_is_a_user_error(nav: Path, tmp_path: Path) -> None:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import shlex
 from pathlib import Path
 from typing import Any
 
@@ -48,7 +49,7 @@ class ResultRecord:
     run_dir: str
     update: int  # the scored checkpoint's update
     mi_nats: float | None
-    command: str  # the command line that produced the result
+    command: str  # the command line that produced the result (`command_line`)
     result: dict[str, Any]
     provenance: dict[str, Any]  # records.PROVENANCE_KEYS and `time`
     note: str = ""
@@ -117,10 +118,17 @@ def append(path: Path, record: ResultRecord) -> None:
     append_checked(path, record, validate, "result record")
 
 
+def command_line(*words: object) -> str:
+    """A record's `command`: `secli` and `words`, each shell-quoted (`shlex.join`), so that the
+    line pasted into a shell runs exactly these arguments, whatever a path holds."""
+    return shlex.join(["secli", *map(str, words)])
+
+
 def evaluated_mi(run_dir: str | Path, update: int) -> float | None:
     """Ĩ (nats) of `update` from the run's eval.jsonl, or None where it was not evaluated."""
     rows = [r for r in read_records(Path(run_dir) / "eval.jsonl") if r["update"] == update]
-    return float(rows[-1]["mi_nats"]) if rows and "mi_nats" in rows[-1] else None
+    mi = rows[-1].get("mi_nats") if rows else None
+    return float(mi) if isinstance(mi, (int, float)) and not isinstance(mi, bool) else None
 
 
 def hier_record(summary: dict[str, Any], command: str) -> ResultRecord:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import datetime
 import functools
 import json
@@ -133,14 +134,24 @@ def _export_destination(export: Path) -> Path:
 
 
 def _append(path: Path, record: dict[str, Any]) -> None:
-    """Append `record` as one JSON line to `path`; a failed write names the file."""
-    with path.open("a", encoding="utf-8") as out:
-        try:
+    """Append `record` as one JSON line to `path`; a failed write names the file and leaves it
+    as it was (a file it created is removed, a partial line cut off)."""
+    existed = os.path.lexists(path)
+    size = path.stat().st_size if path.is_file() else None
+    try:
+        with path.open("a", encoding="utf-8") as out:
             out.write(json.dumps(record) + "\n")
-            out.flush()
-        except OSError as e:
-            why = e.strerror or e
-            raise DiskError(f"{path}: cannot append the result ({why}); it is printed above") from e
+    except OSError as e:  # raised by the write, or by close() flushing it
+        with contextlib.suppress(OSError):
+            if not existed:
+                path.unlink(missing_ok=True)
+            elif size is not None:
+                os.truncate(path, size)
+        why = e.strerror or e
+        raise DiskError(
+            f"{path}: cannot append the result ({why}); it is printed above; free some disk"
+            " space or fix the folder's permissions"
+        ) from None
 
 
 def _export(

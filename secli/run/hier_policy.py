@@ -16,13 +16,18 @@ as the skills' policies are.  Writes into OUT
                    mean over the seeds, the band their range)
     policies/      orbax checkpoint of the agents' parameters: {agent: Params} for one seed,
                    {agent: {seed-S: Params}} for several
+
+through `secli.run.files.OutputFolder`: an OUT the user names also gets its manifest
+`.secli-outputs.json`, and a file or folder of these names there that secli did not write is
+never replaced.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
+import logging
 import math
-import shutil
 import time
 import warnings
 from collections.abc import Callable
@@ -38,11 +43,13 @@ from secli.core.nets import KeypointSpec, keypoint_spec
 from secli.core.ppo import PPO, DecisionEnv, PPOSettings
 from secli.core.tasks import known_tasks, resolve_task
 from secli.errors import UserError
-from secli.run.files import write_whole
+from secli.run.files import OutputFolder, remove, replace, temporary
 from secli.run.run_dir import LoadedSkillset, load_skillset
 
 AGENTS = ("trained", "untrained", "flat", "vic")
 """Agent names, in their seed-offset order (agent i trains with PRNG key seed + 1000·i)."""
+OUTPUTS = ("policies", "curves.png", "summary.json")
+"""What a call writes into its output folder."""
 
 
 def hier_policy_run(
@@ -60,10 +67,10 @@ def hier_policy_run(
 
     `task`/`iterations` default to the run's `hier_policy` section; `seed` is one PPO seed or a
     list of them; `vic` a VIC run directory of the same domain (adds the `vic` agent);
-    `log(line)` reports progress.  An output folder that holds an earlier result is refused
-    before anything trains unless `force`; each file of the new result replaces the earlier one
-    only once written whole (the summary last), so an interrupted call leaves no half-written
-    file.
+    `log(line)` reports progress.  Before anything trains, the output folder is refused if it
+    holds a file of the result's names that secli did not write, or (unless `force`) an earlier
+    result, or cannot be written.  The new result replaces the earlier one only once all its
+    files are written whole; a failed or interrupted call leaves no partial file.
     """
     seeds = [seed] if isinstance(seed, int) else list(dict.fromkeys(seed))
     sk = load_skillset(target)
@@ -74,14 +81,12 @@ def hier_policy_run(
         known = known_tasks(cfg.env.id)
         raise UserError(f"--task {task or hp.task}: not a task of {cfg.env.id}; {known}")
     iterations = hp.iterations if iterations is None else iterations
-    out = Path(out) if out is not None else sk.run_dir / "hier" / chosen.name
+    default = sk.run_dir / "hier" / chosen.name
+    out = Path(out) if out is not None else default
     if out.exists() and not out.is_dir():
         raise UserError(f"--out {out}: is a file; give a directory")
-    if (out / "summary.json").exists() and not force:
-        raise UserError(
-            f"{out}: holds an earlier hier-policy result (summary.json); pass --force to"
-            " replace it, or --out DIR to write elsewhere"
-        )
+    folder = OutputFolder(out, owned=out.resolve() == default.resolve())
+    folder.check(OUTPUTS, replace_earlier=force, what="hier-policy")
     vic_sk = None if vic is None else _vic_skillset(vic, sk)
     skills = chosen.skills_per_episode or hp.skills_per_episode  # the task's, else the run's
     n = int(sk.compiled.env_params.horizon)
@@ -157,11 +162,15 @@ def hier_policy_run(
             )
         policies[name] = params_of[f"seed-{seeds[0]}"] if len(seeds) == 1 else params_of
         summary["agents"][name] = _agent_summary(runs, steps_per_iteration)
-    out.mkdir(parents=True, exist_ok=True)
-    _save_policies(out / "policies", policies)
-    summary["figure"] = str(_plot(summary, out / "curves.png"))
+    summary["figure"] = str(out / "curves.png")
     text = json.dumps(summary, indent=1) + "\n"
-    write_whole(out / "summary.json", lambda tmp: tmp.write_text(text, encoding="utf-8"))
+    folder.write(
+        {
+            "policies": lambda tmp: _save_policies(tmp, policies),
+            "curves.png": lambda tmp: _plot(summary, tmp),
+            "summary.json": lambda tmp: tmp.write_text(text, encoding="utf-8"),
+        }
+    )
     summary["summary"] = str(out / "summary.json")
     return summary
 
@@ -283,24 +292,42 @@ def _number(x: Any) -> float | None:
 
 def _save_policies(path: Path, policies: dict[str, Any]) -> None:
     """Save `policies` (orbax) as the folder `path`, replacing an earlier one only once the new
-    one is complete."""
+    one is complete; a failed save leaves no temporary folder."""
     path = path.resolve()  # orbax needs an absolute path
-    partial, earlier = path.with_name(path.name + ".partial"), path.with_name(path.name + ".old")
-    for stale in (partial, earlier):
-        if stale.exists():
-            shutil.rmtree(stale)
-    checkpointer = ocp.StandardCheckpointer()
-    checkpointer.save(partial, policies)
-    checkpointer.wait_until_finished()
-    checkpointer.close()
-    if path.exists():
-        path.rename(earlier)
-    partial.rename(path)
-    if earlier.exists():
-        shutil.rmtree(earlier)
+    partial = temporary(path)
+    try:
+        checkpointer = ocp.StandardCheckpointer()
+        try:
+            checkpointer.save(partial, policies)
+            checkpointer.wait_until_finished()
+        finally:
+            checkpointer.close()
+        replace(partial, path)
+    except BaseException:
+        _remove_settled([partial.name, f"{partial.name}.orbax-checkpoint-tmp*"], partial.parent)
+        # The other failed writes' futures, never read, would each log a traceback when
+        # collected: the error raised here is the one the user sees.
+        logging.getLogger("asyncio").setLevel(logging.CRITICAL)
+        raise
 
 
-def _plot(summary: dict[str, Any], path: Path) -> Path:
+def _remove_settled(patterns: list[str], folder: Path, quiet_s: float = 0.5) -> None:
+    """Remove what matches `patterns` in `folder` until nothing has reappeared for `quiet_s`
+    (at most 10 s): after one write of an orbax save failed, its other writes (tensorstore's,
+    in threads of their own) still run for a moment and recreate their folders."""
+    start = quiet = time.monotonic()
+    while time.monotonic() - start < 10 and time.monotonic() - quiet < quiet_s:
+        left = [p for pattern in patterns for p in folder.glob(pattern)]
+        for found in left:
+            with contextlib.suppress(OSError):  # a write that is still adding to it
+                remove(found)
+        if left:
+            quiet = time.monotonic()
+        time.sleep(0.05)
+
+
+def _plot(summary: dict[str, Any], path: Path) -> None:
+    """Draw the agents' training curves into the PNG file `path`."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(10, 4), layout="constrained")
@@ -334,4 +361,4 @@ def _plot(summary: dict[str, Any], path: Path) -> Path:
         f"{summary['task']}: hierarchical agents (skillset update {summary['update']},"
         f" update 0{vic}) vs flat PPO\n{over}"
     )
-    return write_whole(path, lambda tmp: fig.savefig(tmp, dpi=100))
+    fig.savefig(path, dpi=100)

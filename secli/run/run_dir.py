@@ -134,8 +134,12 @@ def _locate(target: Path, step: int | None) -> tuple[Path, int | None]:
         raise UserError(f"{target}: no such directory")
     if (target / CONFIG).is_file():
         return target, step
+    if _has_steps(target / CHECKPOINTS):  # a run directory whose config.yaml is gone
+        raise no_config(target)
     run_dir = target.parent.parent
-    if target.parent.name == CHECKPOINTS and target.name.isdigit() and (run_dir / CONFIG).is_file():
+    if target.parent.name == CHECKPOINTS and target.name.isdigit():
+        if not (run_dir / CONFIG).is_file():
+            raise no_config(run_dir)
         if step is not None and step != int(target.name):
             raise UserError(f"{target} is the checkpoint of update {target.name}, not {step}")
         return run_dir, int(target.name)
@@ -143,3 +147,8 @@ def _locate(target: Path, step: int | None) -> tuple[Path, int | None]:
         f"{target}: neither a run directory (no {CONFIG}) nor a checkpoint folder"
         f" RUN/{CHECKPOINTS}/<update>"
     )
+
+
+def _has_steps(folder: Path) -> bool:
+    """Whether `folder` is a folder of checkpoints: it holds a step folder `<update>`."""
+    return folder.is_dir() and any(p.name.isdigit() and p.is_dir() for p in folder.iterdir())

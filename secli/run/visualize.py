@@ -1,7 +1,8 @@
 """`secli visualize`: the paper's entropy figures (appendix figures 6-15) of a run's skillset.
 
 From the single start state, the greedy skillset (φ, π) of one checkpoint is rolled out and drawn
-as PNG files in `RUN_DIR/figures/` (`_untrained` before `.png` for update 0):
+as PNG files in `RUN_DIR/figures/` or the folder `--out` names (`_untrained` before `.png` for
+update 0):
 
     h_sn.png          H(S_n): the skill-terminating underlying states of N i.i.d. skills
     h_sn_given_z.png  H(S_n|Z): 12 rollouts of each of 4 skills, one colour per skill
@@ -11,6 +12,11 @@ as PNG files in `RUN_DIR/figures/` (`_untrained` before `.png` for update 0):
     curve.png         training-time MI bound (with eval MI points), φ and wall time against
                       updates, from metrics.jsonl and eval.jsonl (trained only)
     before_after.png  h_sn of update 0 beside the checkpoint's (trained only)
+
+The figures are written through `secli.run.files.OutputFolder`: each replaces visualize's own
+earlier figure of its name (in `RUN_DIR/figures/`, and in a folder the user names where its
+manifest `.secli-outputs.json` lists it), only once every figure is drawn and written whole; a
+file of such a name that secli did not write is refused before the rollouts.
 
 `secli.core.figures` draws the samples (JAX); the `_draw_*` functions here take numpy arrays.
 """
@@ -34,6 +40,7 @@ from secli.errors import UserError
 from secli.results.jsonl import read_records
 from secli.run.checkpoint import Checkpoints
 from secli.run.compiled import Compiled
+from secli.run.files import OutputFolder
 from secli.run.run_dir import CHECKPOINTS, EVALS, METRICS, LoadedSkillset, load_skillset
 
 MIN_SKILLS = 16  # the posterior of h_z.png is fitted on the N rollouts
@@ -53,7 +60,9 @@ def visualize_run(
 
     `target` is a run directory (its latest checkpoint) or `RUN/checkpoints/<update>`;
     `untrained` draws update 0 instead.  `out` defaults to `RUN_DIR/figures`; `skills` (N, the
-    i.i.d. skills of h_sn.png) to the run's `visualize.skills`.
+    i.i.d. skills of h_sn.png) to the run's `visualize.skills`.  Before any rollout, `out` is
+    refused if it holds a file of a figure's name that secli did not write, or cannot be
+    written; visualize's own earlier figures there are replaced.
     """
     sk = load_skillset(target, 0 if untrained else None)
     num = sk.cfg.visualize.skills if skills is None else skills
@@ -61,40 +70,50 @@ def visualize_run(
         raise UserError(
             f"--skills {num}: need at least {MIN_SKILLS} (the posterior is fit on them)"
         )
-    out = sk.run_dir / "figures" if out is None else Path(out)
+    default = sk.run_dir / "figures"
+    out = default if out is None else Path(out)
     if out.exists() and not out.is_dir():
         raise UserError(f"--out {out}: is a file, not a directory")
-    out.mkdir(parents=True, exist_ok=True)
     suffix = "_untrained" if untrained else ""
+    env = sk.compiled.env
+    metrics: list[dict[str, Any]] = []
+    sk0: LoadedSkillset | None = None  # update 0, for before_after.png
+    if not untrained:
+        metrics = [r for r in read_records(sk.run_dir / METRICS) if "mi_train" in r and "phi" in r]
+        with Checkpoints(sk.run_dir / CHECKPOINTS) as ckpt:
+            if sk.update > 0 and 0 in ckpt.steps():
+                sk0 = load_skillset(sk.run_dir, 0)
+    names = [f"{n}{suffix}.png" for n in ("h_sn", "h_sn_given_z", "h_z")]
+    if env.image_shape is not None:
+        names.append(f"rollout{suffix}.png")
+    if metrics:
+        names.append("curve.png")
+    if sk0 is not None:
+        names.append("before_after.png")
+    folder = OutputFolder(out, owned=out.resolve() == default.resolve())
+    folder.check(names, replace_earlier=True, what="visualize")
     key = jax.random.PRNGKey(seed)
     data = _figure_data(key, sk, num)
-    env = sk.compiled.env
     layout = env.plot_layout(sk.compiled.env_params)
     rng = np.random.default_rng(seed)
     head = f"{_run_line(sk)}\n{_update_line(sk)}"
-    paths = [
-        _save(_draw_h_sn(layout, data, rng, head), out / f"h_sn{suffix}.png"),
-        _save(_draw_h_sn_given_z(layout, data, rng, head), out / f"h_sn_given_z{suffix}.png"),
-        _save(_draw_h_z(data, head), out / f"h_z{suffix}.png"),
+    figures = [
+        _draw_h_sn(layout, data, rng, head),
+        _draw_h_sn_given_z(layout, data, rng, head),
+        _draw_h_z(data, head),
     ]
     if env.image_shape is not None:
-        figure = _draw_rollout(data.frames, env.image_shape, head)
-        paths.append(_save(figure, out / f"rollout{suffix}.png"))
-    if untrained:
-        return paths
-    metrics = [r for r in read_records(sk.run_dir / METRICS) if "mi_train" in r and "phi" in r]
+        figures.append(_draw_rollout(data.frames, env.image_shape, head))
     if metrics:
         evals = _latest_by_update(read_records(sk.run_dir / EVALS))
-        paths.append(_save(_draw_curve(metrics, evals, _run_line(sk)), out / "curve.png"))
-    with Checkpoints(sk.run_dir / CHECKPOINTS) as ckpt:
-        has_untrained = 0 in ckpt.steps()
-    if sk.update > 0 and has_untrained:
-        sk0 = load_skillset(sk.run_dir, 0)
+        figures.append(_draw_curve(metrics, evals, _run_line(sk)))
+    if sk0 is not None:
         before = _figure_data(key, sk0, num).state_n  # the same skills u: common random numbers
         lines = (_run_line(sk), _update_line(sk0), _update_line(sk))
-        fig = _draw_before_after(layout, before, data.state_n, rng, lines)
-        paths.append(_save(fig, out / "before_after.png"))
-    return paths
+        figures.append(_draw_before_after(layout, before, data.state_n, rng, lines))
+    return folder.write(
+        {name: functools.partial(_save, fig) for name, fig in zip(names, figures, strict=True)}
+    )
 
 
 # ------------------------------------------------------------------------------------ sampling
