@@ -7,7 +7,14 @@ from typing import Annotated
 
 import typer
 
-PipelineArg = Annotated[Path, typer.Argument(help="Pipeline YAML file.", show_default=False)]
+PipelineArg = Annotated[
+    Path,
+    typer.Argument(
+        metavar="PIPELINE",
+        help="Pipeline: a YAML file, or the name of a shipped pipeline (`secli pipelines`).",
+        show_default=False,
+    ),
+]
 
 
 SetOpt = Annotated[

@@ -30,6 +30,7 @@ import yaml
 from secli.config.fields import REQUIRED
 from secli.config.methods import METHODS, MethodConfig
 from secli.config.schema import EnvConfig, PipelineConfig
+from secli.config.shipped import resolve as resolve_pipeline
 from secli.errors import UserError
 
 _BOUNDS = {
@@ -81,11 +82,12 @@ def _cross_section_problems(cfg: PipelineConfig) -> Iterator[tuple[str, str]]:
 def load_pipeline(
     path: str | Path, overrides: Iterable[str] = (), note: Callable[[str], None] | None = None
 ) -> PipelineConfig:
-    """Read, override (`KEY=VALUE` strings, as given to `--set`) and validate a pipeline file;
-    `note` receives one line per notice (see `config_from_dict`)."""
+    """Read, override (`KEY=VALUE` strings, as given to `--set`) and validate a pipeline file,
+    or the shipped pipeline of that name (`secli.config.shipped`); `note` receives one line per
+    notice (see `config_from_dict`)."""
     source = str(path)
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        text = resolve_pipeline(path).read_text(encoding="utf-8")
     except FileNotFoundError:
         raise UserError(f"{source}: no such file") from None
     except (OSError, UnicodeDecodeError) as e:
