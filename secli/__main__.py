@@ -1,26 +1,22 @@
-"""`python -m secli` runs the command line (and so may the `secli` script: `main` below).
+"""`python -m secli` runs the command line (and so does the `secli` script: `main` below).
 
-A SIGINT or SIGTERM while the command line's own modules import is held until they have
-imported, then ends the process with one line and its exit code (130, 143): raised inside an
-import, it would print a traceback."""
+From its first line SIGINT and SIGTERM are held for the whole process (`secli.run.failures`):
+one that comes while the command line imports and parses stops the command as it starts, with
+one line and its exit code (130, 143); raised inside an import or Typer's dispatch, it would
+print a traceback.  A second one ends the process at once, even inside a long XLA computation.
+"""
 
 import signal
-import sys
 
 
 def main() -> None:
-    """Import the command line with SIGINT and SIGTERM held, then run it."""
+    """Hold SIGINT and SIGTERM, import the command line, run it."""
     received: list[int] = []
-    held = (signal.SIGINT, signal.SIGTERM)
-    previous = {s: signal.signal(s, lambda signum, frame: received.append(signum)) for s in held}
-    from secli.cli import main as run
+    for s in (signal.SIGINT, signal.SIGTERM):  # before secli's first import: no moment unheld
+        signal.signal(s, lambda signum, frame: received.append(signum))
+    from secli.cli.entry import run_process
 
-    for s, handler in previous.items():
-        signal.signal(s, handler)
-    if received:
-        print("interrupted while starting; nothing done", file=sys.stderr)
-        sys.exit(128 + received[0])
-    run()
+    run_process(received)
 
 
 if __name__ == "__main__":

@@ -334,7 +334,7 @@ def test_eval_prints_its_result_before_a_failing_write(
     result = runner.invoke(
         app, ["eval", str(run_dir), "--samples", "64", "--repeats", "1", "--json"]
     )
-    assert result.exit_code == 2
+    assert result.exit_code == 5  # ExitCode.DISK: the result could not be written
     assert json.loads(result.stdout)["update"] == 20  # the result reached the user
     [line] = result.stderr.splitlines()
     assert line.startswith("secli: error: ") and "eval.jsonl" in line

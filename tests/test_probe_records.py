@@ -9,9 +9,11 @@ import sys
 from pathlib import Path
 
 import pytest
+import yaml
 
 from secli.errors import UserError
 from secli.results import probe_records
+from secli.results.records import EQ7
 
 ROOT = Path(__file__).parents[1]
 RECORDS = ROOT / "benchmarks" / "results" / "records"
@@ -82,3 +84,14 @@ def test_the_probes_write_probe_records(reference: Path, tmp_path: Path, monkeyp
     assert all(len(r.measures["relative_spread"]) == 2 for r in noise)
     assert all(r.measures["h_sn_given_z_nats"] is None for r in noise)  # continuous states
     assert all(r.measures["mi_nats"] == pytest.approx(r.measures["per_repeat"][0]) for r in noise)
+
+
+@pytest.mark.parametrize("posterior", ["current", {"form": "current"}])
+def test_a_probe_of_the_eq7_ablation_is_named_so_in_either_spelling(tmp_path, posterior) -> None:
+    """A run saved with `posterior: {form: current}` (this version) or `current` (earlier ones)
+    is the eq. 7 ablation, as reports and records name it."""
+    config = {"seed": 0, "env": {"id": "four_rooms_nav"}}
+    config["method"] = {"id": "skillset_empowerment", "posterior": posterior}
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump(config))
+    record = probe_records.probe_record(tmp_path, "config.yaml", "coverage", 5, {}, {})
+    assert record.method == EQ7

@@ -9,7 +9,8 @@ import pytest
 import yaml
 
 from secli.cli import app
-from secli.run.report import CURRENT, OURS, aggregate, collect, to_markdown, to_records
+from secli.results.records import EQ7 as CURRENT
+from secli.run.report import OURS, aggregate, collect, to_markdown, to_records
 
 
 def _run(
@@ -85,7 +86,7 @@ def test_a_collapsed_run_is_shown_and_left_out_of_the_estimate(tmp_path: Path) -
     assert groups[0].collapsed_seeds == [1] and groups[0].iqm == pytest.approx(4.7)
     markdown = to_markdown(groups)
     assert "4.70 + 1 collapsed (2; 4.70, -1.45✗) [5.1 ± 0.3]" in markdown
-    assert "P(skillset_empowerment > skillset_empowerment (current)) = 0.00" in markdown
+    assert "P(skillset_empowerment > skillset_empowerment_eq7) = 0.00" in markdown
 
 
 def test_shared_seed_is_warned(runner, tmp_path: Path) -> None:

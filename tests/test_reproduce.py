@@ -28,7 +28,7 @@ def test_budgets_cover_table1_with_the_eq7_ablation() -> None:
     assert all(s.overrides[-1] == "method.posterior=current" for s in eq7)
     for b in budgets.BUDGETS.values():
         for spec in b.specs:
-            assert (reproduce.PIPELINES / spec.pipeline).is_file(), spec.pipeline
+            assert reproduce.pipeline_path(spec).is_file(), spec.pipeline
     assert len(budgets.expand("quick")) == 3 * len(budgets.BUDGETS["quick"].specs)
 
 
@@ -97,8 +97,8 @@ def test_driver_trains_what_the_folder_lacks_never_the_shipped(tmp_path, monkeyp
     text = table.read_text()
     # the user's two seeds, the shipped figure beside them, the paper's
     assert (
-        "| four_rooms_nav | gcrl | 0.50 [0.00, 1.00] | 0.00, 1.00 | 10 | 2.04 [1.78, 2.26] (3) |"
-        in text
+        "| four_rooms_nav | gcrl | 0.50 [0.00, 1.00] | 0.00, 1.00 | 10 | ≤ 9.92: 5 % |"
+        " 2.04 [1.78, 2.26] (3) |" in text
     )
     trained.clear()
     reproduce.reproduce(tmp_path, "quick", ["four_rooms_nav"], ["gcrl"], [0, 1, 2], lines.append)
@@ -217,3 +217,29 @@ def test_bad_options_are_one_line(runner, tmp_path: Path, extra: list[str], mess
     assert result.exit_code == 2
     [line] = result.stderr.splitlines()
     assert line.startswith("secli: error: ") and message in line
+
+
+def test_a_dry_run_lists_the_runs_checks_them_and_writes_nothing(runner, tmp_path: Path) -> None:
+    out = tmp_path / "repro"
+    args = ["reproduce", "--budget", "quick", "--domains", "qr_nav", "--methods", "vic"]
+    result = runner.invoke(app, [*args, "--seeds", "0,1", "--out", str(out), "--dry-run"])
+    assert result.exit_code == 0, result.output
+    lines = result.output.strip().splitlines()
+    assert lines[0] == (
+        f"qr_nav vic seed 0: new; 10 min of training; {out}/runs/quick/qr_nav/vic/seed-0"
+    )
+    assert lines[-1].startswith("2 of 2 runs to train; budget quick: about 3 h per seed")
+    assert not out.exists()
+    bad = runner.invoke(app, [*args, "--seeds", "0,-1", "--out", str(out), "--dry-run"])
+    assert bad.exit_code == 2 and not out.exists()
+
+
+def test_a_table_secli_wrote_is_replaced(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Training faked: the second call rewrites the table the first one wrote."""
+    monkeypatch.setattr(reproduce, "run_one", _fake)
+    table = reproduce.reproduce(tmp_path, "smoke", methods=["gcrl"], seeds=[0], log=str)
+    first = table.read_text(encoding="utf-8")
+    again = reproduce.reproduce(tmp_path, "smoke", methods=["gcrl"], seeds=[0, 1], log=str)
+    assert again == table and table.read_text(encoding="utf-8") != first
+    assert first.splitlines()[0] == table.read_text(encoding="utf-8").splitlines()[0]
+    assert [r.seed for r in records.read(reproduce.records_file(tmp_path, "smoke"))] == [0, 1]

@@ -27,6 +27,7 @@ def _record(simulator: str, steps_per_s: float, run: str = "2026-01-01T00:00:00+
         steps_per_s=steps_per_s,
         same_dynamics="physics",
         probe_run=run,
+        command="python benchmarks/probes/ant_speed.py",
         provenance={k: "x" for k in PROVENANCE_KEYS},
         **kw,
     )

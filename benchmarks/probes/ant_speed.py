@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import shlex
+import sys
 import time
 from pathlib import Path
 
@@ -33,7 +35,7 @@ DYNAMICS = {
     "brax:generalized": "Brax's generalized-coordinates physics (dt 0.01 s x 5)",
     "brax:mjx": "MJX with Brax's solver settings (Newton, 1 iteration, 4 line searches)",
     "mujoco:callback": "MuJoCo's C physics (dt 0.01 s x 5, warm start cleared per step)",
-    "mujoco:rollout": "MuJoCo's C physics, no JAX (the callback's ceiling)",
+    "mujoco:rollout": "MuJoCo's C physics, its rollouts alone (no JAX)",
 }
 
 
@@ -93,10 +95,10 @@ def main(argv: list[str] | None = None) -> None:
     provenance = records.provenance()
     for batch in args.batch or [256, 2048]:
         for name in args.simulators.split(","):
-            kind, backend = name.split(":")
             if name == "mujoco:rollout":
                 compile_s, seconds = time_rollout(batch, args.repeats)
-            else:
+            else:  # brax:<backend>, or mujoco:callback (the `mujoco` backend)
+                backend = name.split(":")[1] if name.startswith("brax:") else "mujoco"
                 compile_s, seconds = time_jax(backend, batch, args.repeats)
             record = sim_records.SimRecord(
                 version=sim_records.SIM_SCHEMA_VERSION,
@@ -110,6 +112,7 @@ def main(argv: list[str] | None = None) -> None:
                 steps_per_s=batch * STEPS / seconds,
                 same_dynamics=DYNAMICS[name],
                 probe_run=run,
+                command=shlex.join(["python", "benchmarks/probes/ant_speed.py", *sys.argv[1:]]),
                 provenance=provenance,
             )
             print(record.to_json(), flush=True)

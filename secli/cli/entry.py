@@ -7,9 +7,18 @@ import sys
 
 import typer
 
-import secli.cli.policy as policy
 from secli.cli.registry import app
 from secli.errors import ExitCode, signal_exit_code
+
+
+def run_process(received: list[int]) -> None:
+    """`main` as the whole process (`python -m secli`): SIGINT and SIGTERM held from here to its
+    end, those in `received` (numbers) pending, and a second one stops it at once
+    (`secli.run.failures.hold_process`)."""
+    from secli.run import failures
+
+    failures.hold_process(received)
+    main()
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -17,21 +26,24 @@ def main(argv: list[str] | None = None) -> None:
 
     A command-line error (an unknown command or option, a value out of range, a missing
     argument, an empty path) is one `secli: error: ...` line on stderr with exit code 2, like a
-    `UserError`.  SIGTERM stops a command as Ctrl-C does (exit 143 instead of 130); after either,
-    the process exits at once, without the interpreter's teardown, which can crash while XLA's
-    threads still run (everything secli writes is closed by then).
+    `UserError`.  SIGINT and SIGTERM are held while Typer parses (`secli.run.failures.held`): the
+    command stops as it starts (`secli.cli.registry.command`); one that comes after a command
+    that succeeded still ends the run with its code (130, 143) and one line; after a command
+    that failed its error line and code stand.  After a stop by a signal the process exits at
+    once, without the interpreter's teardown, which can crash while XLA's threads still run
+    (everything secli writes is closed by then).
     """
-    from secli.run.failures import interrupts_named
+    from secli.run import failures
 
-    with interrupts_named() as received:
-        code = _run_app(argv)
-    if code in (ExitCode.SIGINT, ExitCode.SIGTERM):
-        if not policy.interrupt_said:  # stopped while Typer parsed: it exits 130 and says nothing
-            typer.echo("interrupted while starting; nothing done", err=True)
-            code = signal_exit_code(received[-1] if received else None)
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(code)
+    with failures.held() as run:
+        run.exiting = code = _run_app(argv)  # from here a signal changes nothing
+        if code == ExitCode.OK and run.pending and run.line is None:
+            run.exiting = code = signal_exit_code(run.pending[0])
+            failures.say("interrupted as secli exited; the command had finished", code)
+        if code in (ExitCode.SIGINT, ExitCode.SIGTERM):
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(code)
     raise SystemExit(code)
 
 

@@ -177,13 +177,14 @@ def run(
         }
         print_stage.get(stage, printers.print_hier)(result)
 
-    with policy.on_interrupt("run", pipeline, overrides, where):
-        with stop_on_signal() as stop:  # a signal while JAX imports stops after it, cleanly
-            from secli.run.pipeline import run_pipeline
+    # A signal only requests a stop while JAX imports, during training and between stages; a
+    # later stage itself is stopped at once (`run_pipeline`).
+    with policy.on_interrupt("run", pipeline, overrides, where), stop_on_signal() as stop:
+        from secli.run.pipeline import run_pipeline
 
-            cfg = _load(pipeline, overrides)
-            where["run_dir"] = run_dir = _run_dir(cfg, run_dir, resume)
-            stop.check()
+        cfg = _load(pipeline, overrides)
+        where["run_dir"] = run_dir = _run_dir(cfg, run_dir, resume)
+        stop.check()
         run_pipeline(cfg, run_dir, resume=resume, force=force, report=report)
 
 
@@ -196,6 +197,7 @@ def bench(
         typer.Option(
             "--sizes",
             min=1,
+            max=1 << 22,  # secli.config.fields.MAX_WIDTH: k times a width of 1
             help="Policy size factors k (hidden widths x k); repeat the option. [default: 1 2 4]",
             show_default=False,
         ),
@@ -279,3 +281,45 @@ def _run_dir(cfg: Any, run_dir: Path | None, resume: bool) -> Path:
             f" (checkpoints/<name>/): pass --run-dir {old}"
         )
     return run_dir
+
+
+@command(name="pipelines")
+def pipelines_() -> None:
+    """List the shipped pipelines: name, domain, method, training length, what each is for.
+
+    A name runs as a path does, from any folder: `secli run NAME`, `secli train NAME`, and
+    every command that takes a pipeline.
+
+    Example: secli pipelines
+    """
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.table import Table
+
+    from secli.config import load_pipeline
+    from secli.config.shipped import shipped
+
+    table = Table(title="secli shipped pipelines")
+    for column in ("name", "env", "method", "updates", "about"):
+        table.add_column(column, no_wrap=column == "name")
+    for name, path in shipped().items():
+        first = _first_sentence(path.read_text(encoding="utf-8"))
+        try:
+            cfg = load_pipeline(path)
+        except UserError as e:  # an env whose extra is missing still lists
+            table.add_row(name, "", "", "", escape(f"{first} [cannot load: {e}]"))
+            continue
+        table.add_row(name, cfg.env.id, cfg.method.id, str(cfg.train.updates), escape(first))
+    Console().print(table)
+
+
+def _first_sentence(text: str) -> str:
+    """The first sentence of a pipeline file's header comment."""
+    words = []
+    for line in text.splitlines():
+        if not line.startswith("#") or not line.strip("# "):
+            break
+        words.append(line.strip("# "))
+    header = " ".join(words)
+    end = header.find(". ")
+    return header if end < 0 else header[: end + 1]

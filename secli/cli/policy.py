@@ -6,7 +6,10 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
+import re
 import shlex
+import subprocess
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -14,6 +17,7 @@ from typing import Any
 import typer
 
 from secli.errors import ExitCode, UserError, signal_exit_code
+from secli.run import failures
 
 _JAX_PLATFORMS = {"cpu", "cuda", "gpu", "rocm", "tpu", "metal", "METAL"}
 
@@ -43,6 +47,34 @@ def check_jax_environment() -> None:
                 f"XLA_FLAGS={flags!r}: --xla_force_host_platform_device_count needs a whole number"
                 f" of devices >= 1, not {value!r}"
             )
+    problem = _xla_flags_problem() if flags.strip() else None
+    if problem is not None:
+        raise UserError(f"XLA_FLAGS={flags!r}: XLA refuses it ({problem}); fix or unset XLA_FLAGS")
+
+
+# Parses XLA_FLAGS as XLA does (a CompileOptions reads them), without starting a backend.
+_XLA_PARSE = "import jaxlib._jax as x; x.CompileOptions()"
+# An error or fatal line of XLA's log, e.g. "F1225 08:11:17.116356   17727 file.cc:234] what".
+_XLA_LOG = re.compile(r"^[EF]\d{4} \S+\s+\d+ \S+\] (.+)$", re.MULTILINE)
+
+
+def _xla_flags_problem() -> str | None:
+    """What XLA says of XLA_FLAGS if it refuses them (an unknown flag, a value it cannot read):
+    the first error line of a child process that parses them, since XLA ends the process that
+    does with its own fatal line (about 0.3 s, only when XLA_FLAGS is set).  None if the flags
+    parse, or if the child fails otherwise (another jaxlib: JAX then says what is wrong)."""
+    try:
+        child = subprocess.run(
+            [sys.executable, "-c", _XLA_PARSE],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            env={**os.environ, "TF_CPP_MIN_LOG_LEVEL": "0"},
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    said = _XLA_LOG.search(child.stderr) if child.returncode != 0 else None
+    return said.group(1).strip() if said else None
 
 
 def from_jax_backend_start(error: BaseException) -> bool:
@@ -71,14 +103,17 @@ def os_error_code(error: OSError) -> ExitCode:
     return ExitCode.DISK if error.errno in cannot_write else ExitCode.USAGE
 
 
-interrupt_said: list[str] = []  # the `interrupted ...` line printed, if one was
+def interrupt_signal(interrupt: KeyboardInterrupt) -> str | None:
+    """The signal a KeyboardInterrupt stands for ("SIGINT", "SIGTERM"; None: a plain Ctrl-C)."""
+    name = interrupt.args[0] if interrupt.args else None
+    return name if isinstance(name, str) else None
 
 
 def say_interrupted(line: str, signal_name: str | None) -> typer.Exit:
-    """Print `line` (one `interrupted ...` line) to stderr; the Exit of `signal_name`'s code."""
-    typer.echo(line, err=True)
-    interrupt_said.append(line)
-    return typer.Exit(signal_exit_code(signal_name))
+    """Print `line` (the one `interrupted ...` line) to stderr; the Exit of `signal_name`'s code."""
+    code = signal_exit_code(signal_name)
+    failures.say(line, code)
+    return typer.Exit(code)
 
 
 @contextlib.contextmanager
@@ -86,8 +121,9 @@ def on_interrupt(
     name: str, pipeline: Path, overrides: list[str] | None, where: dict[str, Any]
 ) -> Iterator[None]:
     """Turn Ctrl-C or SIGTERM into one line on stderr (with the command that continues) and exit
-    code 130 or 143.  `where`: the run directory ("run_dir", once known) and the results of the
-    stages that finished, by name (`secli run`)."""
+    code 130 or 143; a second signal that stops the command at once says it too.  `where`: the
+    run directory ("run_dir", once known) and the results of the stages that finished, by name
+    (`secli run`)."""
 
     def again() -> str:
         words = ["secli", name, str(pipeline), *(f"--set={o}" for o in overrides or [])]
@@ -95,10 +131,17 @@ def on_interrupt(
             words += ["--run-dir", str(where["run_dir"])]
         return shlex.join([*words, "--resume"])
 
+    def at_once() -> str:
+        if "train" in where:
+            return f"continue with: {again()}"
+        if where.get("run_dir") is not None and _holds_a_checkpoint(Path(where["run_dir"])):
+            return f"resume with: {again()}"
+        return "nothing saved; the same command starts the run afresh"
+
     try:
-        yield
+        with failures.advising(at_once):
+            yield
     except KeyboardInterrupt as e:
-        signal_name = e.args[0] if e.args and isinstance(e.args[0], str) else None
         if "train" in where:
             line = (
                 f"interrupted after training to update {where['train'].update} (saved), before"
@@ -108,7 +151,7 @@ def on_interrupt(
             line = "interrupted before training resumed; the run is as it was"
         else:
             line = "interrupted before training started; nothing saved"
-        raise say_interrupted(line, signal_name) from None
+        raise say_interrupted(line, interrupt_signal(e)) from None
     except Exception as e:
         from secli.run.train import Interrupted
 
@@ -117,3 +160,11 @@ def on_interrupt(
         saved = "checkpoint saved" if e.saved else e.why_not
         line = f"interrupted at update {e.update}; {saved}; resume with: {again()}"
         raise say_interrupted(line, e.signal) from None
+
+
+def _holds_a_checkpoint(run_dir: Path) -> bool:
+    """Whether `run_dir/checkpoints/` holds a finished step folder (`secli.run.run_dir`, which
+    imports JAX: this runs on the thread of a stop at once, which must import nothing)."""
+    with contextlib.suppress(OSError):
+        return any(name.isdigit() for name in os.listdir(run_dir / "checkpoints"))
+    return False

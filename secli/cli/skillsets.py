@@ -29,6 +29,7 @@ def eval_(
         int | None,
         typer.Option(
             min=16,
+            max=1 << 24,  # secli.config.fields.MAX_SAMPLES, eval.samples' cap
             help=r"Skills per repeat \[default: the run's eval.samples].",
             show_default=False,
         ),
@@ -102,7 +103,12 @@ def visualize(
     ],
     out: Annotated[
         Path | None,
-        typer.Option(help=r"Output folder \[default: RUN_DIR/figures/].", show_default=False),
+        typer.Option(
+            help=r"Output folder \[default: RUN_DIR/figures/].  The figures replace visualize's"
+            " own earlier ones there; a file of the same name that secli did not write (not"
+            " listed in the folder's .secli-outputs.json) is refused, before any rollout.",
+            show_default=False,
+        ),
     ] = None,
     untrained: Annotated[
         bool,
@@ -114,6 +120,7 @@ def visualize(
         int | None,
         typer.Option(
             min=1,
+            max=1 << 24,  # secli.config.fields.MAX_SAMPLES, visualize.skills' cap
             help=r"Skills in h_sn.png \[default: the run's visualize.skills].",
             show_default=False,
         ),
@@ -178,15 +185,20 @@ def hier_policy(
     ] = None,
     out: Annotated[
         Path | None,
-        typer.Option(help=r"Output folder \[default: RUN_DIR/hier/<task>/].", show_default=False),
+        typer.Option(
+            help=r"Output folder \[default: RUN_DIR/hier/<task>/].  A file or folder there of"
+            " the result's names that secli did not write (not listed in the folder's"
+            " .secli-outputs.json) is refused, before anything trains.",
+            show_default=False,
+        ),
     ] = None,
     record: RecordOpt = None,
     force: Annotated[
         bool,
         typer.Option(
             "--force",
-            help="Replace an earlier result in the output folder (refused without it, before"
-            " anything trains).",
+            help="Replace secli's earlier result in the output folder (refused without it,"
+            " before anything trains); never a file secli did not write.",
         ),
     ] = False,
 ) -> None:
@@ -211,10 +223,15 @@ def hier_policy(
     )
     printers.print_hier(summary)
     if record is not None:
-        task_name = summary["task"].split(":")[1]
-        options = [f"--task {task_name}", f"--iterations {summary['iterations']}"]
-        options += [f"--seed {s}" for s in seeds] + ([f"--vic {vic}"] if vic else [])
-        command = f"secli hier-policy {run_dir} {' '.join(options)}"
+        command = result_records.command_line(  # what ran, but --record
+            "hier-policy",
+            run_dir,
+            *("--task", summary["task"].split(":")[1], "--iterations", summary["iterations"]),
+            *(word for s in seeds for word in ("--seed", s)),
+            *(("--vic", vic) if vic else ()),
+            *(("--out", out) if out else ()),
+            *(("--force",) if force else ()),
+        )
         result_records.append(record, result_records.hier_record(summary, command))
         typer.echo(f"  recorded: {record}")
 
@@ -228,13 +245,15 @@ def reach(
             show_default=False,
         ),
     ],
-    goals: Annotated[int, typer.Option(min=1, help="Goals drawn from the goal space.")] = 1000,
+    goals: Annotated[
+        int, typer.Option(min=1, max=1 << 24, help="Goals drawn from the goal space.")
+    ] = 1000,
     seed: Annotated[int, typer.Option(min=0, help="Random seed of goals and rollouts.")] = 0,
     step: Annotated[
         int | None, typer.Option(help="Use the checkpoint of this update.", show_default=False)
     ] = None,
     oracle_skills: Annotated[
-        int, typer.Option(min=1, help="Skills M the oracle picks from, per goal.")
+        int, typer.Option(min=1, max=1 << 24, help="Skills M the oracle picks from, per goal.")
     ] = 1024,
     oracle_rollouts: Annotated[
         int, typer.Option(min=1, help="Rollouts R of each of the oracle's skills.")
@@ -277,8 +296,13 @@ def reach(
     else:
         printers.print_reach(r)
     if record is not None:
-        options = f"--goals {goals} --seed {seed}" + (f" --step {step}" if step is not None else "")
-        command = f"secli reach {run_dir} {options} --json"
+        command = result_records.command_line(  # what ran, but --record; the result: --json's
+            "reach",
+            run_dir,
+            *("--goals", goals, "--seed", seed),
+            *(("--step", step) if step is not None else ()),
+            *("--oracle-skills", oracle_skills, "--oracle-rollouts", oracle_rollouts, "--json"),
+        )
         where = Path(r["checkpoint"]).parents[1]  # the run directory
         result_records.append(record, result_records.reach_record(r, where, command))
         if not json_output:

@@ -8,9 +8,11 @@ from typing import Annotated
 
 import typer
 
+import secli.cli.policy as policy
 from secli.cli.options import JsonOpt, OutFilesOpt, is_json, listed
 from secli.cli.registry import command
 from secli.errors import UserError
+from secli.results.budgets import BUDGETS
 
 
 @command
@@ -32,7 +34,7 @@ def report(
     eval` first).  A path without config.yaml stands for the runs in it or
     one level further down (checkpoints/ or checkpoints/<name>/ of the
     default checkpoints/<name>/seed-<S>/).  Runs are grouped by domain
-    (env.id) and method (method.id; `skillset_empowerment (current)` for
+    (env.id) and method (method.id; `skillset_empowerment_eq7` for
     posterior: current): the interquartile mean over runs with its 95 %
     stratified-bootstrap interval, every run's value (a run that collapsed
     to the no-information value is marked and left out of the estimate),
@@ -109,6 +111,14 @@ def reproduce(
             show_default=False,
         ),
     ] = None,
+    dry_run: Annotated[
+        bool,
+        typer.Option(
+            "--dry-run",
+            help="List the runs (recorded, to continue or new), where each would be written and"
+            " its expected training time; check everything; write nothing.",
+        ),
+    ] = False,
 ) -> None:
     """Reproduce Table 1 (or part of it) into a folder of your own.
 
@@ -120,12 +130,17 @@ def reproduce(
     paper's beside yours.  Run the same command again to continue after an
     interruption.  Budgets (wall clock on a 2-core laptop-class CPU): quick,
     about 3 h per seed; converged, about 4.5 h per seed; smoke, a few
-    minutes (12 runs of 20 updates).
+    minutes (12 runs of 20 updates).  Every run's config is checked before
+    any trains, and a DIR/table1.md that secli did not write is refused
+    (move it away).  Ctrl-C or SIGTERM stops it (exit 130 or 143) with the
+    command that continues.
 
     Example: secli reproduce --domains four_rooms_nav --methods gcrl --seeds 0 --out repro/
     """
     from rich.console import Console
 
+    from secli.run.failures import advising
+    from secli.run.reproduce import plan
     from secli.run.reproduce import reproduce as run_reproduce
     from secli.run.train import Interrupted
 
@@ -135,22 +150,35 @@ def reproduce(
         raise UserError(
             f"--seeds {','.join(seeds or [])}: not integers, e.g. --seeds 0,1,2"
         ) from None
+    if dry_run:
+        runs = plan(out, budget, listed(domains), listed(methods), seed_list)
+        for run in runs:
+            typer.echo(f"{run.label}: {run.state}; {run.estimate}; {run.run_dir}")
+        todo = sum(not run.state.startswith("recorded") for run in runs)
+        typer.echo(
+            f"{todo} of {len(runs)} runs to train; budget {budget}: {BUDGETS[budget].expected}"
+        )
+        return
     chosen = [("--domains", domains), ("--methods", methods), ("--seeds", seeds)]
     again = ["secli", "reproduce", "--budget", budget, "--out", str(out)]
     again = shlex.join([*again, *(a for o, v in chosen if v for a in (o, ",".join(v)))])
     try:
-        table = run_reproduce(
-            out,
-            budget,
-            listed(domains),
-            listed(methods),
-            seed_list,
-            log=typer.echo,
-            console=Console(),
-        )
+        with advising(lambda: f"continue with: {again}"):
+            table = run_reproduce(
+                out,
+                budget,
+                listed(domains),
+                listed(methods),
+                seed_list,
+                log=typer.echo,
+                console=Console(),
+            )
     except Interrupted as e:
         saved = "checkpoint saved" if e.saved else e.why_not
-        typer.echo(f"interrupted at update {e.update}; {saved}; continue with: {again}", err=True)
-        raise typer.Exit(130) from None
+        line = f"interrupted at update {e.update}; {saved}; continue with: {again}"
+        raise policy.say_interrupted(line, e.signal) from None
+    except KeyboardInterrupt as e:  # a run's start or its scoring, or between runs
+        line = f"interrupted; continue with: {again}"
+        raise policy.say_interrupted(line, policy.interrupt_signal(e)) from None
     typer.echo(table.read_text(encoding="utf-8"))
     typer.echo(f"written: {table}")

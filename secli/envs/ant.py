@@ -9,11 +9,11 @@ Choices the paper leaves open (all are `Params` fields):
   qvel (14).  Contact forces are not observed (Brax's default).
 - Single start state: Brax's reset with `reset_noise_scale` = 0 (ant.xml's `init_qpos` at the
   origin).  Dynamics are deterministic; the only randomness is the policy's action noise.
-- Physics: `backend` = "spring" (Brax's fastest approximation, the default), "positional",
-  "generalized" or "mjx" (Brax's backends, dt = 0.05 s per step), or "mujoco": MuJoCo's own C
-  simulator on the same body (Brax's ant.xml, timestep 0.01 s x 5 frames, as Brax's generalized
-  and mjx backends step it), through a host callback (`secli.envs.mujoco_host`): the fastest on
-  a CPU and the reference physics itself; it needs no accelerator and runs only on the host.
+- Physics: `backend` = "spring" (the default), "positional", "generalized" or "mjx" (Brax's
+  backends, dt = 0.05 s per step), or "mujoco": MuJoCo's own C simulator on the same body
+  (Brax's ant.xml, timestep 0.01 s x 5 frames, as Brax's generalized and mjx backends step it),
+  through a host callback (`secli.envs.mujoco_host`): the reference physics itself and the
+  fastest on a CPU (docs/ant.md); it runs on the host only.
 - Skill length: `horizon` n = 20 primitive steps (1 s of simulated time).
 - Actions: 8 joint torques in [-1, 1] (Brax clips).
 

@@ -13,7 +13,7 @@ from collections.abc import Iterable
 
 from secli.results import stats
 from secli.results.budgets import METHODS
-from secli.results.paper import DOMAINS, PAPER
+from secli.results.paper import CEILINGS, DOMAINS, PAPER
 from secli.results.records import Record
 
 COLLAPSED = "✗"
@@ -82,6 +82,17 @@ def updates(runs: list[Record]) -> str:
     """The runs' update count, or its range."""
     values = sorted({r.updates for r in runs})
     return f"{values[0]}" if len(values) == 1 else f"{values[0]}–{values[-1]}"
+
+
+def ceiling(domain: str, runs: list[Record]) -> str:
+    """The domain's ceiling in nats (`paper.CEILINGS`; `=` where exact, `≤` a bound) and the
+    cell's IQM over the runs that did not collapse as a share of it, or `–`."""
+    if domain not in CEILINGS:
+        return "–"
+    nats, kind = CEILINGS[domain]
+    kept = fine(runs)
+    share = f": {100 * stats.iqm(kept) / nats:.0f} %" if kept else ""
+    return f"{'=' if kind == 'exact' else '≤'} {nats:.2f}{share}"
 
 
 def paper(domain: str, method: str) -> str:

@@ -27,3 +27,15 @@ PAPER: dict[tuple[str, str], tuple[float, float]] = {
 }
 DOMAINS = ("four_rooms_nav", "four_rooms_pnp", "qr_nav", "qr_pnp", "mountain_car", "ant")
 """The paper's domains, in the order its tables list them."""
+
+CEILINGS: dict[str, tuple[float, str]] = {
+    "four_rooms_nav": (9.92, "bound"),
+    "four_rooms_pnp": (20.24, "bound"),
+    "qr_nav": (4.796, "exact"),
+    "qr_pnp": (8.884, "exact"),
+    "mountain_car": (19.0, "bound"),
+}
+"""Per domain, in nats: an upper bound on I(Z; S_n) that any skillset of the shipped pipelines'
+n steps can reach under the domain's noise, "exact" where a skillset reaches it to within 0.03
+nats (docs/ceilings.md derives each; `benchmarks/probes/ceilings.py` computes them).  Ant's
+only bound is vacuous, so it has none here."""

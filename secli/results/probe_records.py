@@ -19,8 +19,7 @@ from typing import Any
 import yaml
 
 from secli.results import records
-from secli.results.paper import OURS
-from secli.results.records import EQ7, config_hash
+from secli.results.records import config_hash
 
 PROBE_SCHEMA_VERSION = 1
 
@@ -119,9 +118,7 @@ def probe_record(
     """The record of `measures` (taken with `params`) of checkpoint `updates` of the run in
     `run_dir`, with its resolved config (`config_file` in it) and this process's provenance."""
     config = yaml.safe_load((Path(run_dir) / config_file).read_text(encoding="utf-8"))
-    method = config["method"]["id"]
-    if method == OURS and config["method"].get("posterior") == "current":
-        method = EQ7
+    method = records.method_of(config["method"])
     return ProbeRecord(
         version=PROBE_SCHEMA_VERSION,
         probe=probe,

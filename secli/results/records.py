@@ -19,12 +19,24 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
 
+from secli.config.methods import form_of
 from secli.errors import UserError
 from secli.results.jsonl import text_lines
 
 SCHEMA_VERSION = 1
 EQ7 = "skillset_empowerment_eq7"
 """The method id of the eq. 7 ablation: Skillset Empowerment with `method.posterior=current`."""
+
+
+def method_of(method: dict[str, Any]) -> str:
+    """The method a run's `method:` section (a saved config's, as a mapping) names: its id, or
+    `EQ7` for Skillset Empowerment whose posterior is `current` (either spelling).  Every
+    record, report and probe names a run's method through this."""
+    if method["id"] == "skillset_empowerment" and form_of(method.get("posterior")) == "current":
+        return EQ7
+    return method["id"]
+
+
 PROVENANCE_KEYS = ("secli_version", "git_commit", "jax", "jaxlib", "device", "machine")
 EVAL_KEYS = ("samples", "repeats", "seed", "checkpoint_update")
 T = TypeVar("T")

@@ -40,6 +40,7 @@ class SimRecord:
     steps_per_s: float
     same_dynamics: str
     probe_run: str  # the invocation's start time (UTC, ISO 8601): one run, one machine
+    command: str  # the invocation's command line, shell-quoted
     provenance: dict[str, Any]
     note: str = ""
 
@@ -59,6 +60,7 @@ _TYPES: dict[str, tuple[type, ...]] = {
     "steps_per_s": (int, float),
     "same_dynamics": (str,),
     "probe_run": (str,),
+    "command": (str,),
     "provenance": (dict,),
     "note": (str,),
 }

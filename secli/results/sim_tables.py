@@ -19,7 +19,7 @@ from secli.results.sim_records import SimRecord, read
 ROOT = Path(__file__).parents[2]
 RECORDS = ROOT / "benchmarks" / "results" / "records" / "bench" / "simulators.jsonl"
 BASELINE = "brax:spring"  # the shipped default backend, which the ratios compare against
-COMMAND = "python benchmarks/probes/ant_speed.py --out FILE"
+COMMAND = "python benchmarks/probes/ant_speed.py --out FILE"  # what makes the records
 
 
 def render(domain: str, records: list[SimRecord] | None = None) -> str:
@@ -47,7 +47,7 @@ def render(domain: str, records: list[SimRecord] | None = None) -> str:
         "",
         f"Each row: {run[0].steps} steps of {batches} ants, best of {run[0].repeats};"
         f" one run ({latest}) on {p.get('machine')},"
-        f" jax {p.get('jax')}, secli {p.get('git_commit')}: `{COMMAND}`.",
+        f" jax {p.get('jax')}, secli {p.get('git_commit')}: `{run[0].command}`.",
     ]
     return "\n".join(lines) + "\n"
 

@@ -22,6 +22,7 @@ from secli.results import curve_tables, downstream_tables, sim_tables, stats
 from secli.results.budgets import BUDGETS
 from secli.results.cells import (
     COLLAPSED,
+    ceiling,
     estimate,
     group,
     machines,
@@ -60,14 +61,16 @@ def render_table1(
         " checkpoint of each run): interquartile mean over seeds [95 % stratified-bootstrap"
         " interval], every seed's value, and the paper's Table 1 figure (mean ± std over 5"
         f" seeds). {COLLAPSED} marks a run that collapsed to the no-information value; it is"
-        f" shown, not averaged. Seeds: {', '.join(map(str, seeds)) or 'none'}. Machine:"
+        " shown, not averaged. Ceiling: the most any skillset of the domain's n steps can reach"
+        " (= exact, ≤ an upper bound; docs/ceilings.md) and the IQM's share of it. Seeds:"
+        f" {', '.join(map(str, seeds)) or 'none'}. Machine:"
         f" {machines(records)}.{f' Records: `{source}`.' if source else ''}",
         "",
     ]
     ref_head = " shipped |" if reference is not None else ""
     lines += [
-        f"| domain | method | Ĩ, IQM [95 % CI] | per seed | updates |{ref_head} paper |",
-        "|" + " --- |" * (6 + (reference is not None)),
+        f"| domain | method | Ĩ, IQM [95 % CI] | per seed | updates | ceiling |{ref_head} paper |",
+        "|" + " --- |" * (7 + (reference is not None)),
     ]
     for (domain, method), runs in cells.items():
         ref = ""
@@ -76,7 +79,7 @@ def render_table1(
             ref = f" {estimate(shipped)} ({len(shipped)}) |" if shipped else " – |"
         lines.append(
             f"| {domain} | {method} | {estimate(runs)} | {per_seed(runs)} |"
-            f" {updates(runs)} |{ref} {paper(domain, method)} |"
+            f" {updates(runs)} | {ceiling(domain, runs)} |{ref} {paper(domain, method)} |"
         )
     lines += ["", *(improvement_lines(cells) if improvement else []), *_notes(cells)]
     return "\n".join(lines) + "\n"

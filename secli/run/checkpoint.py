@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import inspect
 import logging
+import os
 import re
 import shutil
 import sys
@@ -36,6 +37,13 @@ def is_step_folder(name: str) -> bool:
     """Whether `name` (an entry of a checkpoints folder) is a step folder orbax writes: `<update>`
     or, while it is written (or after a kill), `<update>.orbax-checkpoint-tmp-<n>`."""
     return _STEP.fullmatch(name) is not None
+
+
+def finished_steps(directory: Path) -> list[int]:
+    """The updates of the finished step folders in `directory` (none if it is not a folder),
+    ascending, from its listing alone: a save cut off by a kill leaves a temporary folder."""
+    names = os.listdir(directory) if directory.is_dir() else []
+    return sorted(int(name) for name in names if name.isdigit())
 
 
 class CheckpointGone(UserError):

@@ -15,6 +15,7 @@ from rich.console import Console
 
 from secli.config import PipelineConfig
 from secli.run.evaluate import evaluate_run
+from secli.run.failures import interrupts_named
 from secli.run.hier_policy import hier_policy_run
 from secli.run.train import train
 from secli.run.visualize import visualize_run
@@ -32,17 +33,21 @@ def run_pipeline(
     """Run the stages `cfg.stages` lists, in order; `report(stage, result)` after each.
 
     Results: train -> `TrainResult`, eval -> the eval record, visualize -> the figure paths,
-    hier_policy -> the summary record (`secli.run.hier_policy`).
+    hier_policy -> the summary record (`secli.run.hier_policy`).  Training stops on a signal at
+    a safe point (`secli.run.train`); a later stage raises KeyboardInterrupt at once, also for
+    a stop requested before it (`interrupts_named`), so no stage starts after one.
     """
     run_dir = Path(run_dir)
     for stage in cfg.stages:
         if stage == "train":
             report(stage, train(cfg, run_dir, resume=resume, force=force, console=console))
-        elif stage == "eval":  # reported before eval.jsonl is written: a failed write loses nothing
-            samples, repeats = cfg.eval.samples, cfg.eval.repeats
-            evaluate_run(run_dir, samples=samples, repeats=repeats, show=partial(report, stage))
-        elif stage == "visualize":
-            report(stage, visualize_run(run_dir))
-        else:
-            # the pipeline owns its run's results: a rerun (--resume) replaces them
-            report(stage, hier_policy_run(run_dir, force=True))
+            continue
+        with interrupts_named():
+            if stage == "eval":  # reported before eval.jsonl is written: a failed write loses none
+                samples, repeats = cfg.eval.samples, cfg.eval.repeats
+                evaluate_run(run_dir, samples=samples, repeats=repeats, show=partial(report, stage))
+            elif stage == "visualize":
+                report(stage, visualize_run(run_dir))
+            else:
+                # the pipeline owns its run's results: a rerun (--resume) replaces them
+                report(stage, hier_policy_run(run_dir, force=True))

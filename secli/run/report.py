@@ -26,15 +26,13 @@ from rich.table import Table
 from rich.text import Text
 
 from secli.config import METHODS as CONFIG_METHODS
-from secli.config.methods import form_of
 from secli.errors import UserError
 from secli.results import stats
 from secli.results.jsonl import numbered_records
 from secli.results.paper import DOMAINS, OURS, PAPER
+from secli.results.records import EQ7, method_of
 
-CURRENT = f"{OURS} (current)"  # the eq. 7 ablation: posterior trained on the current skillset
-
-METHODS = (OURS, CURRENT, *(m for m in CONFIG_METHODS if m != OURS))
+METHODS = (OURS, EQ7, *(m for m in CONFIG_METHODS if m != OURS))
 """Row and column order (the method table's, the eq. 7 ablation after Skillset Empowerment);
 other domains and methods follow, sorted."""
 
@@ -133,8 +131,7 @@ def _read_run(run_dir: Path, warn: Callable[[str], None]) -> RunResult | None:
     except (yaml.YAMLError, TypeError, KeyError) as e:
         msg = f"{path}: not a secli run config (needs seed, env.id, method.id): {e!r}"
         raise UserError(msg) from None
-    if method == OURS and form_of(cfg["method"].get("posterior")) == "current":
-        method = CURRENT
+    method = method_of(cfg["method"])
     evals = run_dir / "eval.jsonl"
     records = _eval_records(evals)
     if not records:
@@ -236,7 +233,7 @@ def notes(groups: list[Group]) -> list[str]:
         no_info = " / ".join(dict.fromkeys(f"{g.no_information_nats:.2f}" for g in here.values()))
         updates = ", ".join(f"{g.method} {g.updates:g}" for g in here.values())
         lines.append(f"{domain}: no information {no_info} nats; updates: {updates}")
-        for a, b in ((OURS, "vic"), (OURS, CURRENT)):
+        for a, b in ((OURS, "vic"), (OURS, EQ7)):
             if a in here and b in here:
                 ci = stats.improvement([(here[a].values, here[b].values)])
                 lines.append(

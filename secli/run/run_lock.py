@@ -1,9 +1,10 @@
 """One writer per run directory: `RUN_DIR/.secli.lock` names the host and PID that train there.
 
-A second `secli train` (fresh, `--resume` or `--force`) on a live run is refused with one line
-instead of writing or deleting files under it.  The lock is released on any exit the process
-survives (return, exception, Ctrl-C, SIGTERM); a lock left by a killed process is stale, which is
-detected by its PID on the same host and taken over.
+A second `secli train` (fresh, `--resume` or `--force`) on a live run, or a second `secli
+reproduce` on a run another one trains or scores, is refused with one line instead of writing or
+deleting files under it.  The lock is released on any exit the process survives (return,
+exception, Ctrl-C, SIGTERM, a second signal that stops it at once: `release_held`); a lock left
+by a killed process is stale, which is detected by its PID on the same host and taken over.
 """
 
 from __future__ import annotations
@@ -18,25 +19,44 @@ from pathlib import Path
 from secli.errors import UserError
 
 LOCK = ".secli.lock"
+_held: dict[Path, str] = {}  # the locks this process holds: path -> what it wrote there
 
 
 @contextlib.contextmanager
 def run_lock(run_dir: Path) -> Iterator[None]:
-    """Hold the lock of `run_dir` (created if missing; removed again if it stays empty)."""
+    """Hold the lock of `run_dir` (created if missing; removed again if it stays empty); a block
+    nested in one that holds it already holds it."""
     created = not run_dir.exists()
     run_dir.mkdir(parents=True, exist_ok=True)
     path = run_dir / LOCK
+    key = path.resolve()
+    if key in _held:
+        yield
+        return
     mine = f"{socket.gethostname()} {os.getpid()}"
     _acquire(path, mine)
+    _held[key] = mine
     try:
         yield
     finally:
-        with contextlib.suppress(OSError):
-            if path.read_text(encoding="utf-8").strip() == mine:
-                path.unlink()
+        del _held[key]
+        _release(path, mine)
         if created:
             with contextlib.suppress(OSError):
                 run_dir.rmdir()  # only if nothing was written: a refused start leaves no folder
+
+
+def release_held() -> None:
+    """Release every lock this process holds, for a process about to end at once (another
+    thread may call it while the main thread is inside `run_lock`)."""
+    for path, mine in dict(_held).items():
+        _release(path, mine)
+
+
+def _release(path: Path, mine: str) -> None:
+    with contextlib.suppress(OSError):
+        if path.read_text(encoding="utf-8").strip() == mine:
+            path.unlink()
 
 
 def _acquire(path: Path, mine: str) -> None:
@@ -55,8 +75,9 @@ def _acquire(path: Path, mine: str) -> None:
                     ) from None
             if owner is not None:
                 raise UserError(
-                    f"{path.parent}: another secli process ({owner}) is training in this run"
-                    " directory; wait for it to finish or stop it (Ctrl-C or SIGTERM) first"
+                    f"{path.parent}: another secli process ({owner}) is training or scoring the"
+                    " run in this directory; wait for it to finish or stop it (Ctrl-C or SIGTERM)"
+                    " first"
                 ) from None
             path.unlink(missing_ok=True)  # stale: the process that held it is gone
             continue

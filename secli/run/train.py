@@ -10,7 +10,6 @@ from __future__ import annotations
 import contextlib
 import json
 import math
-import os
 import shutil
 import time
 from collections.abc import Callable, Iterator
@@ -26,7 +25,7 @@ from secli.config import PipelineConfig, config_to_dict, dump_yaml
 from secli.errors import DiskError, DivergedError, UserError
 from secli.results.jsonl import read_records
 from secli.run import distributed
-from secli.run.checkpoint import Checkpoints, is_step_folder
+from secli.run.checkpoint import Checkpoints, finished_steps, is_step_folder
 from secli.run.compiled import Compiled, compile_method, resolve_devices
 from secli.run.failures import StopRequest, out_of_memory_named, stop_on_signal
 from secli.run.files import write_whole
@@ -89,8 +88,9 @@ def train(
     disk changes before the restore has succeeded, and nothing at all if the run is already
     trained that far; else config.yaml is rewritten with the new values.  Checkpoints: update 0,
     every `train.checkpoint_every`, the last, and on Ctrl-C or SIGTERM (then `Interrupted` is
-    raised).  From the start the first signal only requests a stop, honoured at a safe point (a
-    stop before update 0 is saved leaves no config.yaml or checkpoints/ behind and raises
+    raised, also for one that came with the last update or its save, once that is whole).  From
+    the start the first signal only requests a stop, honoured at a safe point (a stop before
+    update 0 is saved leaves no config.yaml or checkpoints/ behind and raises
     KeyboardInterrupt; in the update loop, between two updates); a second one interrupts at
     once.  A non-finite metric or state stops training with a `DivergedError`; the bad state is
     not saved.  The run directory is locked while training (`secli.run.run_lock`): a second
@@ -119,7 +119,7 @@ def train(
             held.enter_context(run_lock(run_dir))  # one writer: refuse a live run's directory
         stop.check()
         try:
-            return _train(cfg, run_dir, devices, resume, force, console, stop)
+            result = _train(cfg, run_dir, devices, resume, force, console, stop)
         except OSError as e:
             if e.filename:  # the command line names it
                 raise
@@ -127,6 +127,9 @@ def train(
                 f"{run_dir}: cannot write ({e.strerror or e}); free some disk space or fix its"
                 " permissions, then continue with --resume"
             ) from None
+        if stop.signal:  # it came with the last update or its save, which is whole by now
+            raise Interrupted(result.update, run_dir, True, signal=stop.signal)
+        return result
 
 
 def _train(
@@ -178,8 +181,7 @@ def _resume(
     changes before that restore has succeeded, and nothing at all if the run is already done."""
     primary = distributed.is_primary()
     ckpt_dir = run_dir / CHECKPOINTS
-    steps = [n for n in os.listdir(ckpt_dir) if n.isdigit()] if ckpt_dir.is_dir() else []
-    if not steps:
+    if not finished_steps(ckpt_dir):
         raise UserError(_nothing_to_resume(run_dir))
     with Checkpoints(ckpt_dir, keep=cfg.train.keep) as ckpt:
         abstract = jax.eval_shape(compiled.init, jax.random.PRNGKey(cfg.seed))
@@ -202,7 +204,7 @@ def _resume(
         if primary:  # the restore succeeded: now the run directory may change
             for note in ckpt.set_aside_damaged(abstract, run_dir / DAMAGED):
                 _say(console, f"warning: {note}")
-            (run_dir / CONFIG).write_text(dump_yaml(cfg), encoding="utf-8")
+            _write_config(run_dir, cfg)
             _truncate_metrics(run_dir / METRICS, start)
         distributed.barrier("secli-checkpoints-checked")
         ckpt.reload()
@@ -226,6 +228,8 @@ def _nothing_to_resume(run_dir: Path) -> str:
         advice = "start over with --force (deletes this run's files)"
     else:  # a run that never saved: a plain start accepts this directory
         advice = "start the run without --resume"
+    if ckpt_dir.exists() and not ckpt_dir.is_dir():  # not secli's: --force does not delete it
+        advice = f"move {ckpt_dir} away (--force does not delete a file there), then {advice}"
     return f"{run_dir}: nothing to resume: {found}; {advice}"
 
 
@@ -249,8 +253,6 @@ def _run(
     budget = f" or {minutes:g} minutes of training" if minutes else ""
     _say(console, f"training {cfg.name}: updates {start} -> {total}{budget}   run dir: {run_dir}")
     done, wall = _loop(cfg, compiled, ckpt, state, base_key, start, wall, run_dir, console, stop)
-    if stop.signal:  # it came with the last update: the run is whole, but what follows stops
-        raise Interrupted(done, run_dir, True, signal=stop.signal)
     return TrainResult(run_dir, done, total, done - start, wall)
 
 
@@ -385,7 +387,7 @@ def _check_run_dir(cfg: PipelineConfig, run_dir: Path, resume: bool, force: bool
                 " choose another --run-dir or move them away"
             )
         return
-    saved = _saved_steps(run_dir)
+    saved = finished_steps(run_dir / CHECKPOINTS)
     if saved and not (run_dir / CONFIG).is_file():
         raise no_config(run_dir)
     if saved or _nonempty(run_dir / METRICS) or (run_dir / EVALS).exists():
@@ -441,11 +443,6 @@ _OURS: dict[str, Callable[[Path], bool]] = {  # what secli writes in each folder
 }
 
 
-def _saved_steps(run_dir: Path) -> list[str]:
-    folder = run_dir / CHECKPOINTS
-    return [n for n in os.listdir(folder) if n.isdigit()] if folder.is_dir() else []
-
-
 def _nonempty(path: Path) -> bool:
     return path.is_file() and path.stat().st_size > 0
 
@@ -472,7 +469,12 @@ def _claim_run_dir(cfg: PipelineConfig, run_dir: Path, force: bool) -> None:
         for path in (run_dir / CHECKPOINTS).iterdir():  # no finished step: checked
             shutil.rmtree(path)
     run_dir.mkdir(parents=True, exist_ok=True)
-    (run_dir / CONFIG).write_text(dump_yaml(cfg), encoding="utf-8")
+    _write_config(run_dir, cfg)
+
+
+def _write_config(run_dir: Path, cfg: PipelineConfig) -> None:
+    """config.yaml, written whole: a process killed meanwhile leaves the earlier one or none."""
+    write_whole(run_dir / CONFIG, lambda tmp: tmp.write_text(dump_yaml(cfg), encoding="utf-8"))
 
 
 def _unclaim_run_dir(run_dir: Path) -> None:
