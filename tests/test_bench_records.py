@@ -10,13 +10,12 @@ import pytest
 from secli.errors import UserError
 from secli.results import bench_records
 
-COMMITTED = sorted(
-    (Path(__file__).parents[1] / "benchmarks" / "results" / "records" / "bench").glob("*.jsonl")
-)
+BENCH = Path(__file__).parents[1] / "benchmarks" / "results" / "records" / "bench"
+COMMITTED = [BENCH / "throughput.jsonl"]  # simulators.jsonl: tests/test_sim_records.py
 
 
 def test_committed_bench_records_validate() -> None:
-    assert [p.name for p in COMMITTED] == ["throughput.jsonl"]
+    assert sorted(p.name for p in BENCH.glob("*.jsonl")) == ["simulators.jsonl", "throughput.jsonl"]
     for path in COMMITTED:
         for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
             assert bench_records.validate(json.loads(line)) == [], f"{path.name}:{i}"

@@ -24,6 +24,7 @@ def test_committed_probe_records_validate() -> None:
     assert {p.name: len(probe_records.read(p)) for p in COMMITTED} == {
         "action_noise.jsonl": 9,
         "coverage.jsonl": 4,
+        "ant_torso.jsonl": 2,
     }
     for path in COMMITTED:
         for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
@@ -31,9 +32,9 @@ def test_committed_probe_records_validate() -> None:
 
 
 def test_every_records_file_has_a_schema_test() -> None:
-    """records/*.jsonl are `Record`s, bench/ `BenchRecord`s, probes/ `ProbeRecord`s, results/
-    `ResultRecord`s (tests/test_hier_compare.py): nothing else, so no committed file escapes
-    validation."""
+    """records/*.jsonl are `Record`s, bench/ `BenchRecord`s and `SimRecord`s (simulators.jsonl,
+    tests/test_sim_records.py), probes/ `ProbeRecord`s, results/ `ResultRecord`s
+    (tests/test_hier_compare.py): nothing else, so no committed file escapes validation."""
     where = {p.relative_to(RECORDS).parent.as_posix() for p in RECORDS.rglob("*.jsonl")}
     assert where == {".", "bench", "probes", "results"}
     assert not [p for p in RECORDS.rglob("*") if p.is_file() and p.suffix != ".jsonl"]

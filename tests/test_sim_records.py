@@ -55,3 +55,10 @@ def test_the_table_compares_with_spring_within_the_latest_run() -> None:
     assert rows[1].startswith("| 100 | `brax:spring` | 1,000 | 1.00 |")
     assert "2025" not in table and "one run (2026-01-01T00:00:00+00:00)" in table
     assert "No simulator records" in sim_tables.render("qr_nav", new)
+
+
+def test_the_committed_simulator_records_validate() -> None:
+    path = Path(__file__).parents[1] / "benchmarks/results/records/bench/simulators.jsonl"
+    found = sim_records.read(path)
+    assert {r.simulator for r in found} >= {"brax:spring", "mujoco:callback"}
+    assert len({r.probe_run for r in found}) == 1  # one run: its ratios are comparable

@@ -80,9 +80,10 @@ def main() -> None:
     measures = {}
     for name, skillset in (("skills", sk.skillset), ("random_torques", blind)):
         xy = sample_skillset(jax.random.PRNGKey(1), skillset, args.skills).state_n[:, :2]
-        measures[name] = cell_readings(np.asarray(xy, np.float64))
+        readings = cell_readings(np.asarray(xy, np.float64))
+        measures |= {f"{name}_{key}": value for key, value in readings.items()}
     mean, stderr = torso_mi(jax.random.PRNGKey(2), sk.skillset, settings, settings.repeats)
-    measures["skills"] |= {"mi_torso_nats": round(mean, 4), "mi_torso_stderr": round(stderr, 4)}
+    measures |= {"mi_torso_nats": round(mean, 4), "mi_torso_stderr": round(stderr, 4)}
     asked = {"skills": args.skills, "samples": settings.samples, "repeats": settings.repeats}
     record = probe_records.probe_record(sk.run_dir, CONFIG, "ant_torso", sk.update, asked, measures)
     print(record.to_json(), flush=True)
