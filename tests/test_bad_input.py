@@ -366,3 +366,23 @@ def test_flags_xla_knows_are_accepted() -> None:
     flags = "--xla_cpu_enable_fast_math=false --xla_gpu_autotune_level=0"
     r = _secli("validate", SMOKE, env=_env(XLA_FLAGS=flags))
     assert r.returncode == 0, r.stderr
+
+
+@pytest.mark.parametrize(
+    ("args", "named"),
+    [
+        (("reach", "RUN", "--oracle-skills", "4096", "--oracle-rollouts", "100000"), "--oracle"),
+        (
+            ("eval", "RUN", "--export-samples", "OUT.npz", "--rep-skills", "1000000"),
+            "--rep-skills 1000000 x --rep-rollouts 32",
+        ),
+    ],
+)
+def test_two_sizes_whose_product_is_absurd_are_refused_first(
+    args: tuple, named: str, tmp_path: Path
+) -> None:
+    """Skills x rollouts of each: refused by their product before the run is read."""
+    (tmp_path / "RUN").mkdir()
+    args = tuple(str(tmp_path / a) if a in ("RUN", "OUT.npz") else a for a in args)
+    line = _one_line(_secli(*args), ExitCode.USAGE)
+    assert named in line and f"above {MAX_SAMPLES}" in line, line

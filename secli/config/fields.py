@@ -7,6 +7,8 @@ import dataclasses
 from collections.abc import Sequence
 from typing import Any
 
+from secli.errors import UserError
+
 REQUIRED: Any = dataclasses.MISSING
 """The `param` default of a key the YAML must give."""
 
@@ -53,3 +55,13 @@ def param(
     rules = {"gt": gt, "ge": ge, "lt": lt, "le": le, "choices": choices, "pattern": pattern}
     meta = {"doc": doc, "performance": performance, "why": "" if cap is None else SIZE_CAP}
     return dataclasses.field(default=default, metadata={**meta, **rules})
+
+
+def check_product(name_a: str, a: int, name_b: str, b: int) -> None:
+    """A `UserError` naming both sizes if `a` x `b` rollouts (e.g. skills x rollouts of each)
+    exceed `MAX_SAMPLES`, the cap of every sample count."""
+    if a * b > MAX_SAMPLES:
+        raise UserError(
+            f"{name_a} {a} x {name_b} {b} = {a * b} rollouts: above {MAX_SAMPLES}, the most one"
+            " call rolls out; lower one of them"
+        )

@@ -17,6 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from secli.config import PipelineConfig
+from secli.config.fields import check_product
 from secli.core.evaluate import (
     NO_INFORMATION_PER_DIM,
     EvalSettings,
@@ -60,6 +61,8 @@ def evaluate_run(
     failed).  The export's destination is checked before the evaluation starts.
     """
     destination = None if export is None else _export_destination(Path(export))
+    if export is not None:
+        check_product("--rep-skills", rep_skills, "--rep-rollouts", rep_rollouts)
     sk = load_skillset(target, step)
     cfg, run_dir, step, compiled, hp = sk.cfg, sk.run_dir, sk.update, sk.compiled, sk.cfg.method
     samples = cfg.eval.samples if samples is None else samples

@@ -25,6 +25,7 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
+from secli.config.fields import check_product
 from secli.core import posterior as post
 from secli.core import reach as rc
 from secli.core.evaluate import EvalSettings
@@ -52,6 +53,7 @@ def reach_run(
 ) -> dict[str, Any]:
     """Zero-shot goal reaching of a run's skillset (its latest checkpoint, or `step`): the
     result record (see `secli reach --help`)."""
+    check_product("--oracle-skills", oracle_skills, "--oracle-rollouts", oracle_rollouts)
     sk = load_skillset(target, step)
     env, params = sk.compiled.env, sk.compiled.env_params
     goal_space = env.goal_space()
