@@ -84,4 +84,4 @@ def test_missing_pipeline_is_one_line(runner) -> None:
     result = runner.invoke(app, ["bench", "nope.yaml"])
     assert result.exit_code == 2
     [line] = result.stderr.splitlines()
-    assert line == "secli: error: nope.yaml: no such file"
+    assert line.startswith("secli: error: nope.yaml: no such file, nor a shipped pipeline")
